@@ -1,0 +1,194 @@
+// owtbuild: the command-line front end. It parses flags and composes libowt stages; no
+// algorithm lives here. Exit codes: 0 success, 1 bad input or usage (nothing written),
+// 3 some buildings failed (see report.json).
+#include <owt/diagnose.hpp>
+#include <owt/error.hpp>
+#include <owt/eval.hpp>
+#include <owt/io.hpp>
+#include <owt/log.hpp>
+#include <owt/output.hpp>
+#include <owt/pipeline.hpp>
+#include <owt/report.hpp>
+#include <owt/synth.hpp>
+
+#include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+namespace {
+
+struct CommonFlags {
+  int threads = 0;
+  bool quiet = false, verbose = false;
+};
+
+void add_common(CLI::App* cmd, CommonFlags& f) {
+  cmd->add_option("--threads", f.threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--quiet", f.quiet, "print only errors");
+  cmd->add_flag("--verbose", f.verbose, "print more detail");
+}
+
+std::optional<std::array<double, 4>> parse_aoi(const std::string& s) {
+  if (s.empty()) return std::nullopt;
+  std::array<double, 4> a{};
+  std::string t = s;
+  for (char& c : t)
+    if (c == ',') c = ' ';
+  std::istringstream in(t);
+  std::string rest;
+  if (!(in >> a[0] >> a[1] >> a[2] >> a[3]) || (in >> rest))
+    throw owt::UsageError("--aoi '" + s + "': expected xmin,ymin,xmax,ymax");
+  return a;
+}
+
+void write_json_file(const std::string& path, const nlohmann::json& j) {
+  owt::write_atomically(path, [&](const std::string& tmp) {
+    std::ofstream o(tmp);
+    o << j.dump(1) << "\n";
+    if (!o) throw std::runtime_error(tmp + ": write failed");
+  });
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"owtbuild: raw photogrammetry (iTwin Capture productions) to clean low-poly building models"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "owtbuild 0.1.0");
+  CommonFlags common;
+
+  // info
+  auto* info = app.add_subcommand("info", "mesh diagnostics of raw input, without repairing it");
+  std::string info_input, info_aoi;
+  bool info_json = false, info_no_si = false;
+  info->add_option("input", info_input, "production folder, metadata.xml, .obj, .ply, .glb/.gltf")->required();
+  info->add_flag("--json", info_json, "print one JSON object");
+  info->add_option("--aoi", info_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  info->add_flag("--no-self-intersections", info_no_si, "skip the self-intersection test");
+  add_common(info, common);
+
+  // synth
+  auto* synth = app.add_subcommand("synth", "write a synthetic sample inset with its ground truth");
+  owt::SynthParams synth_params;
+  std::string synth_out;
+  synth->add_option("--seed", synth_params.seed, "random seed")->required();
+  synth->add_option("-o,--output", synth_out, "output folder")->required();
+  synth->add_option("--preset", synth_params.preset, "tiny | easy | hard | bench")
+      ->check(CLI::IsMember({"tiny", "easy", "hard", "bench"}));
+  add_common(synth, common);
+
+  // eval
+  auto* eval = app.add_subcommand("eval", "quality measures of a result against synth truth (JSON)");
+  owt::EvalParams eval_params;
+  std::string eval_result, eval_out;
+  eval->add_option("result", eval_result, "remeshed/segmented .ply, mesh file, or run output folder")->required();
+  eval->add_option("--truth", eval_params.truth_dir, "inset folder (with truth/truth.json)")->required();
+  eval->add_option("--what", eval_params.what, "remesh | segment | lod | auto")
+      ->check(CLI::IsMember({"remesh", "segment", "lod", "auto"}));
+  eval->add_option("--samples-per-m2", eval_params.distance.samples_per_m2, "distance sample density");
+  eval->add_option("-o,--output", eval_out, "also write the JSON to this file");
+  add_common(eval, common);
+
+  // run
+  auto* run = app.add_subcommand("run", "every stage, in order");
+  std::string run_input, run_out, run_aoi;
+  run->add_option("input", run_input, "production folder, metadata.xml or mesh file")->required();
+  run->add_option("-o,--output", run_out, "output folder")->required();
+  run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  add_common(run, common);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "owtbuild: %s\n", e.what());
+    std::fprintf(stderr, "Run with --help for usage.\n");
+    return 1;
+  }
+
+  owt::set_verbosity(common.quiet ? owt::Verbosity::quiet
+                                  : (common.verbose ? owt::Verbosity::verbose : owt::Verbosity::normal));
+  std::unique_ptr<tbb::global_control> thread_limit;
+  if (common.threads > 0)
+    thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                         std::size_t(common.threads));
+  try {
+    if (*info) {
+      owt::IngestParams ip;
+      ip.aoi = parse_aoi(info_aoi);
+      ip.threads = common.threads;
+      owt::Ingested in = owt::read_input(info_input, ip);
+      if (!info_json)
+        for (const std::string& w : in.warnings) owt::log_warning(w);
+      owt::InspectParams dp;
+      dp.threads = common.threads;
+      dp.self_intersections = !info_no_si;
+      owt::MeshDiagnostics d = owt::inspect(in.soup, dp);
+      if (info_json)
+        std::cout << owt::info_to_json(in, d).dump(1) << std::endl;
+      else
+        std::cout << owt::info_to_text(in, d);
+      return 0;
+    }
+    if (*synth) {
+      synth_params.threads = common.threads;
+      owt::SynthSummary s = owt::write_synth_inset(synth_out, synth_params);
+      owt::log_info("synth: " + std::to_string(s.faces) + " faces in " + std::to_string(s.tiles) + " tiles, " +
+                    std::to_string(s.buildings) + " buildings -> " + synth_out);
+      return 0;
+    }
+    if (*eval) {
+      eval_params.distance.threads = common.threads;
+      nlohmann::json j = owt::evaluate(eval_result, eval_params);
+      if (!eval_out.empty()) write_json_file(eval_out, j);
+      std::cout << j.dump(1) << std::endl;
+      return 0;
+    }
+    if (*run) {
+      owt::RunReport report;
+      report.command = "run";
+      report.parameters = {{"input", run_input}, {"aoi", run_aoi}, {"threads", common.threads}};
+      owt::IngestParams ip;
+      ip.aoi = parse_aoi(run_aoi);
+      ip.threads = common.threads;
+      owt::OutputDir out(run_out);
+      owt::Ingested in = owt::ingest_stage(run_input, ip, report);
+      {
+        owt::StageTimer t("diagnose");
+        owt::InspectParams dp;
+        dp.threads = common.threads;
+        t.report().counts = owt::info_to_json(in, owt::inspect(in.soup, dp));
+        t.report().counts.erase("warnings");
+        report.stages.push_back(t.finish());
+      }
+      write_json_file(out.path("report.json"), report.to_json());
+      out.commit();
+      owt::log_info("run: wrote " + run_out + "/report.json");
+      return 0;
+    }
+  } catch (const owt::InputError& e) {
+    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
+    return 1;
+  } catch (const owt::UsageError& e) {
+    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "owtbuild: error: out of memory\n");
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

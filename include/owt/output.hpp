@@ -1,0 +1,33 @@
+#pragma once
+/// Writing outputs without leaving partial files behind.
+#include <functional>
+#include <string>
+
+namespace owt {
+
+/// Calls `write(tmp)` with a temporary path beside `path`, then renames tmp to `path`.
+/// On any exception the temporary file is removed and the exception propagates.
+void write_atomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
+
+/// A staging directory for a command's outputs: files are written into staging_dir() and
+/// moved into the final directory by commit(). Destroying an uncommitted OutputDir removes the
+/// staging directory, so a failed run leaves nothing behind.
+class OutputDir {
+ public:
+  explicit OutputDir(const std::string& final_dir);
+  ~OutputDir();
+  OutputDir(const OutputDir&) = delete;
+  OutputDir& operator=(const OutputDir&) = delete;
+  const std::string& staging_dir() const { return staging_; }
+  const std::string& final_dir() const { return final_; }
+  /// Path of `relative` inside the staging directory (parent folders created).
+  std::string path(const std::string& relative) const;
+  /// Moves every staged file into the final directory (created if needed).
+  void commit();
+
+ private:
+  std::string final_, staging_;
+  bool committed_ = false;
+};
+
+}  // namespace owt

@@ -21,6 +21,7 @@ endif()
 # --- dependencies (see docs/platform.md for the Debian 12 traps) ---
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB /usr/share/cmake/geographiclib)
 find_package(Threads REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
 find_package(OpenVDB REQUIRED)
 find_package(OpenMesh REQUIRED)
@@ -34,6 +35,12 @@ find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 
+if(OWT_BUILD_FUZZERS)
+  # A separate clang build of the parsers only (see scripts/fuzz.sh).
+  add_subdirectory(fuzz)
+  return()
+endif()
+
 add_subdirectory(src)
 add_subdirectory(apps/owtbuild)
 
@@ -43,7 +50,4 @@ if(OWT_BUILD_TESTS)
 endif()
 if(OWT_BUILD_BENCH)
   add_subdirectory(bench)
-endif()
-if(OWT_BUILD_FUZZERS)
-  add_subdirectory(fuzz)
 endif()

@@ -14,5 +14,5 @@ target_compile_options(owt PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_compile_definitions(owt PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK)
 target_link_libraries(owt
   PUBLIC TBB::tbb Threads::Threads OpenMeshCore
-  PRIVATE OpenVDB::openvdb CGAL::CGAL embree ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF
+  PRIVATE OpenVDB::openvdb CGAL::CGAL Eigen3::Eigen embree ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF
           nlohmann_json::nlohmann_json pugixml::pugixml PkgConfig::OIIO)

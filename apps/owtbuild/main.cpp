@@ -8,6 +8,7 @@
 #include <owt/log.hpp>
 #include <owt/output.hpp>
 #include <owt/pipeline.hpp>
+#include <owt/remesh.hpp>
 #include <owt/report.hpp>
 #include <owt/synth.hpp>
 
@@ -95,12 +96,32 @@ int main(int argc, char** argv) {
   eval->add_option("-o,--output", eval_out, "also write the JSON to this file");
   add_common(eval, common);
 
+  // remesh
+  auto* rem = app.add_subcommand("remesh", "ingest + open-surface voxel remesh + keep the largest component");
+  owt::RemeshParams remesh_params;
+  std::string rem_input, rem_out, rem_aoi, max_memory, sign_method = "plane_vote";
+  rem->add_option("input", rem_input, "production folder, metadata.xml or mesh file")->required();
+  rem->add_option("-o,--output", rem_out, "output .ply")->required();
+  auto add_remesh_flags = [&](CLI::App* cmd) {
+    cmd->add_option("--voxel", remesh_params.voxel_size, "voxel size in metres (default 0.05)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--max-memory", max_memory, "memory budget, e.g. 8G (default: 75% of RAM)");
+    cmd->add_option("--sign", sign_method, "sign estimator: plane_vote | winding_number")
+        ->check(CLI::IsMember({"plane_vote", "winding_number"}));
+    cmd->add_option("--keep-components-above", remesh_params.keep_components_above,
+                    "also keep components with more faces than this (default 0: largest only)");
+  };
+  add_remesh_flags(rem);
+  rem->add_option("--aoi", rem_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  add_common(rem, common);
+
   // run
   auto* run = app.add_subcommand("run", "every stage, in order");
   std::string run_input, run_out, run_aoi;
   run->add_option("input", run_input, "production folder, metadata.xml or mesh file")->required();
   run->add_option("-o,--output", run_out, "output folder")->required();
   run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  add_remesh_flags(run);
   add_common(run, common);
 
   try {
@@ -155,14 +176,32 @@ int main(int argc, char** argv) {
       std::cout << j.dump(1) << std::endl;
       return 0;
     }
+    remesh_params.threads = common.threads;
+    remesh_params.sign = sign_method == "winding_number" ? owt::SignMethod::winding_number : owt::SignMethod::plane_vote;
+    if (!max_memory.empty()) remesh_params.max_memory_bytes = owt::parse_memory_size(max_memory);
+    if (*rem) {
+      owt::RunReport report;
+      owt::IngestParams ip;
+      ip.aoi = parse_aoi(rem_aoi);
+      ip.threads = common.threads;
+      owt::Ingested in = owt::ingest_stage(rem_input, ip, report);
+      owt::SurfaceMesh mesh = owt::remesh_stage(in.soup, remesh_params, report);
+      owt::write_ply(rem_out, owt::soup_from_mesh(mesh));
+      owt::log_info("remesh: wrote " + rem_out);
+      return 0;
+    }
     if (*run) {
       owt::RunReport report;
       report.command = "run";
-      report.parameters = {{"input", run_input}, {"aoi", run_aoi}, {"threads", common.threads}};
+      report.parameters = {{"input", run_input},
+                           {"aoi", run_aoi},
+                           {"threads", common.threads},
+                           {"voxel", remesh_params.voxel_size},
+                           {"sign", sign_method},
+                           {"keep_components_above", remesh_params.keep_components_above}};
       owt::IngestParams ip;
       ip.aoi = parse_aoi(run_aoi);
       ip.threads = common.threads;
-      owt::OutputDir out(run_out);
       owt::Ingested in = owt::ingest_stage(run_input, ip, report);
       {
         owt::StageTimer t("diagnose");
@@ -172,9 +211,20 @@ int main(int argc, char** argv) {
         t.report().counts.erase("warnings");
         report.stages.push_back(t.finish());
       }
+      owt::SurfaceMesh mesh = owt::remesh_stage(in.soup, remesh_params, report);
+      // Outputs are staged and moved into place only when every stage succeeded.
+      owt::OutputDir out(run_out);
+      owt::write_ply(out.path("remeshed.ply"), owt::soup_from_mesh(mesh));
+      if (in.georef.known()) {
+        owt::Geodetic g = owt::local_to_geodetic(in.georef, {0, 0, 0});
+        report.extra["georeference"] = {{"srs", in.georef.srs},
+                                        {"srs_origin", {in.georef.origin.x, in.georef.origin.y, in.georef.origin.z}},
+                                        {"origin_lat_lon_height", {g.lat_deg, g.lon_deg, g.height_m}}};
+      }
+      report.extra["not_yet_implemented"] = {"segment", "texture", "lod"};
       write_json_file(out.path("report.json"), report.to_json());
       out.commit();
-      owt::log_info("run: wrote " + run_out + "/report.json");
+      owt::log_info("run: wrote " + run_out + "/remeshed.ply and report.json");
       return 0;
     }
   } catch (const owt::InputError& e) {

@@ -9,9 +9,10 @@ namespace owt {
 /// On any exception the temporary file is removed and the exception propagates.
 void write_atomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
 
-/// A staging directory for a command's outputs: files are written into staging_dir() and
-/// moved into the final directory by commit(). Destroying an uncommitted OutputDir removes the
-/// staging directory, so a failed run leaves nothing behind.
+/// A staging directory for a command's outputs, inside the output folder
+/// (`<final>/.staging.owt-tmp-*`): files are written there and moved into the final directory by
+/// commit(). Destroying an uncommitted OutputDir removes the staging directory (and the output
+/// folder itself when this object created it and it is empty), so a failed run leaves nothing.
 class OutputDir {
  public:
   explicit OutputDir(const std::string& final_dir);
@@ -27,7 +28,7 @@ class OutputDir {
 
  private:
   std::string final_, staging_;
-  bool committed_ = false;
+  bool committed_ = false, created_final_ = false;
 };
 
 }  // namespace owt

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <filesystem>
 #include <system_error>
+#include <vector>
 
 #include <unistd.h>
 
@@ -35,10 +36,11 @@ void write_atomically(const std::string& path, const std::function<void(const st
 }
 
 OutputDir::OutputDir(const std::string& final_dir) : final_(final_dir) {
-  fs::path f = fs::absolute(fs::path(final_dir)).lexically_normal();
-  if (f.filename().empty()) f = f.parent_path();
-  fs::create_directories(f.parent_path());
-  staging_ = (f.parent_path() / ("." + f.filename().string() + unique_suffix())).string();
+  // Staging lives inside the output folder, so nothing is ever written outside it.
+  std::error_code ec;
+  created_final_ = !fs::exists(final_, ec);
+  fs::create_directories(final_);
+  staging_ = (fs::path(final_) / (".staging" + unique_suffix())).string();
   fs::create_directories(staging_);
 }
 
@@ -46,6 +48,7 @@ OutputDir::~OutputDir() {
   if (!committed_) {
     std::error_code ec;
     fs::remove_all(staging_, ec);
+    if (created_final_ && fs::is_empty(final_, ec)) fs::remove(final_, ec);
   }
 }
 
@@ -56,17 +59,14 @@ std::string OutputDir::path(const std::string& relative) const {
 }
 
 void OutputDir::commit() {
-  fs::create_directories(final_);
   // Move every staged file into place (directories are merged).
-  for (auto it = fs::recursive_directory_iterator(staging_); it != fs::recursive_directory_iterator(); ++it) {
-    fs::path rel = fs::relative(it->path(), staging_);
-    fs::path dst = fs::path(final_) / rel;
-    if (it->is_directory()) {
-      fs::create_directories(dst);
-    } else {
-      fs::create_directories(dst.parent_path());
-      fs::rename(it->path(), dst);
-    }
+  std::vector<fs::path> files;
+  for (auto it = fs::recursive_directory_iterator(staging_); it != fs::recursive_directory_iterator(); ++it)
+    if (!it->is_directory()) files.push_back(it->path());
+  for (const fs::path& f : files) {
+    fs::path dst = fs::path(final_) / fs::relative(f, staging_);
+    fs::create_directories(dst.parent_path());
+    fs::rename(f, dst);
   }
   std::error_code ec;
   fs::remove_all(staging_, ec);

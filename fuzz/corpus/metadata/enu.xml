@@ -1,0 +1,1 @@
+<ModelMetadata version="1"><SRS>ENU:60.1,24.9</SRS><SRSOrigin>1,2,3</SRSOrigin></ModelMetadata>

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages owtbuild needs (only those missing). Safe to run repeatedly.
+set -euo pipefail
+PKGS=(build-essential cmake ninja-build ccache pkg-config
+  libopenvdb-dev libboost-iostreams-dev libboost-system-dev libtbb-dev
+  libopenmesh-dev libcgal-dev libeigen3-dev libboost-graph-dev
+  libembree-dev libopenimageio-dev openimageio-tools
+  libgeographiclib-dev libtinygltf-dev nlohmann-json3-dev libstb-dev libpugixml-dev
+  libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
+  python3 python3-numpy)
+if [ "${OWT_WITH_FUZZ:-0}" = 1 ]; then PKGS+=(clang libclang-rt-14-dev); fi
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then exit 0; fi
+SUDO=""
+if [ "$(id -u)" != 0 ]; then SUDO=sudo; fi
+echo "install-deps: installing ${missing[*]}" >&2
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null

@@ -61,12 +61,18 @@ TEST(Obj, ParsesVerticesFacesUvsAndPolygons) {
                              "t.obj", ".", &warnings);
   ASSERT_EQ(s.num_vertices(), 4u);
   ASSERT_EQ(s.num_faces(), 3u);  // quad fan-triangulated + 1 triangle
-  EXPECT_EQ(s.triangles[0], (Tri{0, 1, 2}));
-  EXPECT_EQ(s.triangles[1], (Tri{0, 2, 3}));
   EXPECT_EQ(s.triangles[2], (Tri{0, 2, 3}));  // negative indices relative to the end
   ASSERT_TRUE(s.has_uvs());
-  EXPECT_FLOAT_EQ(s.corner_uvs[4].u, 1.f);  // face 1, corner 1 = vt 3
-  EXPECT_FLOAT_EQ(s.corner_uvs[4].v, 1.f);
+  // The quad's two triangles carry, per corner, the vt of that corner (vt i belongs to v i),
+  // and cover the quad exactly.
+  const Vec2f expected_uv[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  for (int f = 0; f < 2; ++f)
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_FLOAT_EQ(s.corner_uvs[3 * f + k].u, expected_uv[s.triangles[f][k]].u);
+      EXPECT_FLOAT_EQ(s.corner_uvs[3 * f + k].v, expected_uv[s.triangles[f][k]].v);
+    }
+  EXPECT_NEAR(triangle_area(s.corner(0, 0), s.corner(0, 1), s.corner(0, 2)) +
+                  triangle_area(s.corner(1, 0), s.corner(1, 1), s.corner(1, 2)), 1.0, 1e-12);
   EXPECT_NEAR(s.area(), 1.5, 1e-12);
 }
 
@@ -261,4 +267,18 @@ TEST(Obj, WriteReadRoundTrip) {
   // No temporary files are left behind.
   for (auto& e : fs::directory_iterator(d.path / "out"))
     EXPECT_EQ(e.path().filename().string().find(".owt-tmp"), std::string::npos);
+}
+
+TEST(Obj, NonConvexPolygonIsTriangulatedExactly) {
+  // L-shaped hexagon of area 3 (a 2x2 square minus a 1x1 corner); a fan from corner 0 would
+  // cover the missing corner.
+  TriangleSoup s = parse_obj("v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nf 1 2 3 4 5 6\n"
+                             "v 0 0 5\nv 1 0 5\nv 1 1 5\nv 0 1 5\nf 7 8 9 10\n",
+                             "l.obj", ".", nullptr);
+  ASSERT_EQ(s.num_faces(), 6u);
+  EXPECT_NEAR(s.area(), 3.0 + 1.0, 1e-12);
+  for (std::size_t f = 0; f < s.num_faces(); ++f) {  // orientation kept (+z)
+    Vec3 n = triangle_area_vector(s.corner(f, 0), s.corner(f, 1), s.corner(f, 2));
+    EXPECT_GT(n.z, 0);
+  }
 }

@@ -2,6 +2,7 @@
 /// `owtbuild eval`: quality measures of docs/quality.md against a truth folder
 /// (truth/truth.json "owtbuild-eval-truth/1", as written by owtbuild synth and by independent
 /// generators).
+#include <owt/polygon.hpp>
 #include <owt/soup.hpp>
 
 #include <nlohmann/json.hpp>
@@ -93,10 +94,6 @@ struct Truth {
 /// truth.json path). Throws InputError on a missing file, bad JSON or another schema.
 Truth read_truth(const std::string& truth_dir);
 
-/// Triangulates a planar simple polygon (ear clipping in its best-fit plane; non-convex allowed)
-/// and appends its triangles to `out`. Returns the number of triangles added (n-2 for a valid
-/// polygon of n distinct corners, 0 for a degenerate one).
-std::size_t triangulate_polygon(const std::vector<Vec3>& polygon, TriangleSoup& out);
 
 /// The closed true solid of a building (all its faces, floors included), triangulated.
 TriangleSoup true_building_solid(const TrueBuilding& building);

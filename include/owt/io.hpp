@@ -54,7 +54,8 @@ struct ObjParseOptions {
   bool check_textures = true;
 };
 
-/// Reads one OBJ file with its MTL libraries. Polygons are fan-triangulated.
+/// Reads one OBJ file with its MTL libraries. Polygons are triangulated by ear clipping in
+/// their plane (non-convex faces stay exact).
 TriangleSoup read_obj(const std::string& path, std::vector<std::string>* warnings,
                       const ObjParseOptions& options = {});
 /// Parses OBJ text; `file` names it in errors and `dir` resolves relative mtllib paths.

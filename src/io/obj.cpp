@@ -1,13 +1,14 @@
 // OBJ + MTL reader (fast single-pass scanner) and OBJ + MTL writer.
 //
 // Reader: v, vt, f (v, v/vt, v/vt/vn, v//vn; negative = relative indices; polygons are
-// fan-triangulated), usemtl, mtllib; other statements are ignored. Errors name the file and line.
+// ear-clipped in their plane), usemtl, mtllib; other statements are ignored. Errors name the file and line.
 #include "text_scan.hpp"
 
 #include <owt/error.hpp>
 #include <owt/image.hpp>
 #include <owt/io.hpp>
 #include <owt/output.hpp>
+#include <owt/polygon.hpp>
 
 #include <cmath>
 #include <cstdio>
@@ -224,16 +225,28 @@ TriangleSoup parse_obj(std::string_view text, const std::string& file, const std
           any_vt = true;
         }
         poly.emplace_back(v, t);
-        if (poly.size() > 100000) fail(q, "face with too many vertices");
       }
       if (poly.size() < 3) fail(q, "face with fewer than 3 vertices");
-      for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
-        soup.triangles.push_back(
-            {uint32_t(poly[0].first), uint32_t(poly[k].first), uint32_t(poly[k + 1].first)});
-        face_vt.push_back(poly[0].second);
-        face_vt.push_back(poly[k].second);
-        face_vt.push_back(poly[k + 1].second);
+      auto add_triangle = [&](std::size_t a, std::size_t b, std::size_t c) {
+        soup.triangles.push_back({uint32_t(poly[a].first), uint32_t(poly[b].first), uint32_t(poly[c].first)});
+        face_vt.push_back(poly[a].second);
+        face_vt.push_back(poly[b].second);
+        face_vt.push_back(poly[c].second);
         soup.face_material.push_back(current_material);
+      };
+      if (poly.size() == 3) {
+        add_triangle(0, 1, 2);
+      } else {
+        // n-gons (e.g. model OBJs with non-convex walls): ear clipping in their plane; a
+        // degenerate polygon falls back to a fan so no face is lost silently.
+        if (poly.size() > 4096) fail(q, "face with more than 4096 vertices");
+        std::vector<Vec3> corners(poly.size());
+        for (std::size_t k = 0; k < poly.size(); ++k) corners[k] = soup.positions[std::size_t(poly[k].first)];
+        auto tris = triangulate_polygon_indices(corners);
+        if (tris.size() == poly.size() - 2)
+          for (const auto& t : tris) add_triangle(t[0], t[1], t[2]);
+        else
+          for (std::size_t k = 1; k + 1 < poly.size(); ++k) add_triangle(0, k, k + 1);
       }
       p = scan::skip_line(r, end);
     } else {

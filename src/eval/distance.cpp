@@ -1,0 +1,229 @@
+/// Distance measures of docs/quality.md: area-uniform deterministic surface sampling and
+/// symmetric nearest-surface distances through a CGAL AABB tree (the only CGAL TU of src/eval).
+#include <owt/eval.hpp>
+#include <owt/error.hpp>
+
+#include "nearest.hpp"
+
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Simple_cartesian.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace owt {
+namespace eval_detail {
+namespace {
+
+using K = CGAL::Simple_cartesian<double>;
+using CTriangle = K::Triangle_3;
+using CPoint = K::Point_3;
+using TriIterator = std::vector<CTriangle>::const_iterator;
+using Primitive = CGAL::AABB_triangle_primitive<K, TriIterator>;
+using Traits = CGAL::AABB_traits<K, Primitive>;
+using Tree = CGAL::AABB_tree<Traits>;
+
+}  // namespace
+
+struct NearestTriangle::Impl {
+  Vec3 origin;
+  std::vector<CTriangle> triangles;
+  std::vector<std::size_t> face_of;  // tree triangle -> soup face
+  Tree tree;
+};
+
+NearestTriangle::NearestTriangle(const TriangleSoup& soup) : impl_(std::make_unique<Impl>()) {
+  Box3 box = soup.bbox();
+  impl_->origin = box.empty() ? Vec3{0, 0, 0} : (box.min + box.max) * 0.5;
+  const Vec3 o = impl_->origin;
+  impl_->triangles.reserve(soup.num_faces());
+  for (std::size_t f = 0; f < soup.num_faces(); ++f) {
+    const Vec3 a = soup.corner(f, 0) - o, b = soup.corner(f, 1) - o, c = soup.corner(f, 2) - o;
+    if (!is_finite(a) || !is_finite(b) || !is_finite(c)) continue;
+    const double cr = norm(triangle_area_vector(a, b, c));
+    const double e = std::max({squared_norm(b - a), squared_norm(c - b), squared_norm(a - c)});
+    // Drop zero-area and needle triangles (their plane is ill defined; they carry no area).
+    if (!(cr > 1e-12 * e) || e == 0) continue;
+    impl_->triangles.emplace_back(CPoint(a.x, a.y, a.z), CPoint(b.x, b.y, b.z), CPoint(c.x, c.y, c.z));
+    impl_->face_of.push_back(f);
+  }
+  if (impl_->triangles.empty()) return;
+  impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
+  impl_->tree.build();
+  impl_->tree.accelerate_distance_queries();
+  // Warm-up query: builds the lazily constructed search structures before parallel queries.
+  (void)impl_->tree.closest_point(CPoint(0, 0, 0));
+}
+
+NearestTriangle::~NearestTriangle() = default;
+
+bool NearestTriangle::empty() const { return impl_->triangles.empty(); }
+
+NearestTriangle::Hit NearestTriangle::nearest(const Vec3& p) const {
+  Hit hit;
+  if (empty()) {
+    hit.distance = std::numeric_limits<double>::infinity();
+    return hit;
+  }
+  const Vec3 q = p - impl_->origin;
+  const CPoint cq(q.x, q.y, q.z);
+  auto [cp, id] = impl_->tree.closest_point_and_primitive(cq);
+  hit.point = Vec3{cp.x(), cp.y(), cp.z()} + impl_->origin;
+  hit.distance = std::sqrt(CGAL::squared_distance(cq, cp));
+  hit.face = impl_->face_of[static_cast<std::size_t>(id - impl_->triangles.cbegin())];
+  return hit;
+}
+
+std::vector<double> NearestTriangle::distances(const std::vector<Vec3>& points, int threads) const {
+  std::vector<double> d(points.size(), std::numeric_limits<double>::infinity());
+  if (empty()) return d;
+  parallel_for_index(points.size(), threads, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const Vec3 q = points[i] - impl_->origin;
+      const CPoint cq(q.x, q.y, q.z);
+      d[i] = std::sqrt(CGAL::squared_distance(cq, impl_->tree.closest_point(cq)));
+    }
+  });
+  return d;
+}
+
+void parallel_for_index(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t)>& body) {
+  if (n == 0) return;
+  const int t = threads > 0 ? threads : tbb::this_task_arena::max_concurrency();
+  if (t <= 1 || n < 256) {
+    body(0, n);
+    return;
+  }
+  tbb::task_arena arena(t);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256),
+                      [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
+  });
+}
+
+}  // namespace eval_detail
+
+namespace {
+
+/// Counter-based random numbers (SplitMix64 finaliser): the same value for a (seed, index)
+/// whatever the thread count or the platform's <random>.
+uint64_t mix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+double unit_random(uint64_t seed, uint64_t index, uint64_t stream) {
+  const uint64_t h = mix64(mix64(seed * 0x2545F4914F6CDD1Dull + stream) ^ index);
+  return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);  // [0,1)
+}
+
+}  // namespace
+
+namespace {
+
+std::vector<Vec3> sample_surface_mt(const TriangleSoup& soup, std::size_t count, uint64_t seed, int threads) {
+  std::vector<Vec3> out;
+  if (count == 0 || soup.num_faces() == 0) return out;
+  // Cumulative face areas; stratified (jittered) positions along it: sample i lies in
+  // [i, i+1) * total / count, so every region of area share s gets s*count samples within a
+  // few samples, and uniform barycentric coordinates inside the chosen face.
+  std::vector<double> cdf(soup.num_faces());
+  double total = 0;
+  std::size_t last_positive = soup.num_faces();
+  for (std::size_t f = 0; f < soup.num_faces(); ++f) {
+    const double a = triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
+    if (std::isfinite(a) && a > 0) {
+      total += a;
+      last_positive = f;
+    }
+    cdf[f] = total;
+  }
+  if (!(total > 0)) return out;
+  out.resize(count);
+  eval_detail::parallel_for_index(count, threads, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const double u = (static_cast<double>(i) + unit_random(seed, i, 0)) / static_cast<double>(count) * total;
+      std::size_t f = static_cast<std::size_t>(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin());
+      if (f >= cdf.size()) f = last_positive;
+      const double r1 = unit_random(seed, i, 1), r2 = unit_random(seed, i, 2);
+      const double s = std::sqrt(r1);
+      const double wa = 1 - s, wb = s * (1 - r2), wc = s * r2;
+      const Vec3 a = soup.corner(f, 0), bb = soup.corner(f, 1), c = soup.corner(f, 2);
+      out[i] = a * wa + bb * wb + c * wc;
+    }
+  });
+  return out;
+}
+
+}  // namespace
+
+std::vector<Vec3> sample_surface(const TriangleSoup& soup, std::size_t count, uint64_t seed) {
+  return sample_surface_mt(soup, count, seed, 0);
+}
+
+DistanceStats distance_stats(std::vector<double> d) {
+  DistanceStats s;
+  s.samples = d.size();
+  if (d.empty()) return s;
+  double sum = 0, sum2 = 0, mx = 0;
+  for (double v : d) {
+    sum += v;
+    sum2 += v * v;
+    mx = std::max(mx, v);
+  }
+  const double n = static_cast<double>(d.size());
+  s.mean = sum / n;
+  s.rms = std::sqrt(sum2 / n);
+  s.max = mx;
+  // Nearest-rank 95th percentile: the smallest value with at least 95 % of samples <= it.
+  std::size_t k = static_cast<std::size_t>(std::ceil(0.95 * n));
+  k = std::clamp<std::size_t>(k, 1, d.size()) - 1;
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(k), d.end());
+  s.p95 = d[k];
+  return s;
+}
+
+namespace {
+
+std::size_t sample_count(double area, const DistanceParams& p) {
+  if (!(p.samples_per_m2 > 0) || !std::isfinite(p.samples_per_m2))
+    throw UsageError("distance sample density must be a positive number, got " + std::to_string(p.samples_per_m2));
+  if (p.max_samples == 0) throw UsageError("distance max_samples must be at least 1");
+  const double want = std::ceil(area * p.samples_per_m2);
+  if (!(want < static_cast<double>(p.max_samples))) return p.max_samples;
+  return std::max<std::size_t>(1, static_cast<std::size_t>(want));
+}
+
+}  // namespace
+
+SymmetricDistance symmetric_distance(const TriangleSoup& a, const TriangleSoup& b, const DistanceParams& params) {
+  const double area_a = a.area(), area_b = b.area();
+  if (a.num_faces() == 0 || !(area_a > 0)) throw UsageError("distance: the first surface has no face of positive area");
+  if (b.num_faces() == 0 || !(area_b > 0)) throw UsageError("distance: the second surface has no face of positive area");
+  const std::size_t na = sample_count(area_a, params), nb = sample_count(area_b, params);
+  // Different seeds per side so that identical surfaces are not sampled at identical points.
+  const std::vector<Vec3> pa = sample_surface_mt(a, na, params.seed, params.threads);
+  const std::vector<Vec3> pb = sample_surface_mt(b, nb, params.seed ^ 0x5bd1e995ull, params.threads);
+  eval_detail::NearestTriangle ta(a), tb(b);
+  std::vector<double> dab = tb.distances(pa, params.threads);
+  std::vector<double> dba = ta.distances(pb, params.threads);
+  SymmetricDistance r;
+  std::vector<double> all;
+  all.reserve(dab.size() + dba.size());
+  all.insert(all.end(), dab.begin(), dab.end());
+  all.insert(all.end(), dba.begin(), dba.end());
+  r.a_to_b = distance_stats(std::move(dab));
+  r.b_to_a = distance_stats(std::move(dba));
+  r.both = distance_stats(std::move(all));
+  return r;
+}
+
+}  // namespace owt

@@ -1,0 +1,43 @@
+#pragma once
+/// Internal to src/eval: nearest-triangle queries on a soup (CGAL AABB tree behind a pimpl, so
+/// CGAL stays inside distance.cpp). Also the place where texture measures will get the surface
+/// point and face of each sample (closest point + face index, see docs/quality.md).
+#include <owt/soup.hpp>
+
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <vector>
+
+namespace owt::eval_detail {
+
+class NearestTriangle {
+ public:
+  /// Builds the tree over the non-degenerate faces of `soup`. The triangles are copied (shifted
+  /// to a local origin for precision), so `soup` need not outlive this object.
+  explicit NearestTriangle(const TriangleSoup& soup);
+  ~NearestTriangle();
+  NearestTriangle(const NearestTriangle&) = delete;
+  NearestTriangle& operator=(const NearestTriangle&) = delete;
+
+  /// True when the soup had no face of positive area (every query then returns +inf).
+  bool empty() const;
+
+  struct Hit {
+    double distance = 0;
+    std::size_t face = 0;  ///< index into the soup's triangles
+    Vec3 point;            ///< closest point on the surface
+  };
+  Hit nearest(const Vec3& p) const;
+  /// Distance of each point to the surface, in parallel (`threads` 0 = all cores).
+  std::vector<double> distances(const std::vector<Vec3>& points, int threads) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Runs body(i) for i in [0,n) on `threads` workers (0 = all cores) with TBB.
+void parallel_for_index(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t)>& body);
+
+}  // namespace owt::eval_detail

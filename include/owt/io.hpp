@@ -98,7 +98,8 @@ void write_ply(const std::string& path, const TriangleSoup& soup,
 /// (PNG/JPEG as it is). Atomic per file.
 void write_obj(const std::string& path, const TriangleSoup& soup);
 
-/// Writes a GLB with one mesh per material, embedded textures, and `extras` (a JSON object
+/// Writes a GLB (glTF Y-up: local (x, y, z) is stored as (x, z, -y)) with one primitive per
+/// material, embedded textures, and `extras` (a JSON object
 /// text, may be empty) on the asset/scene. Positions are written as float relative to
 /// `offset` (the node carries the translation), so large coordinates keep precision.
 void write_glb(const std::string& path, const TriangleSoup& soup, const std::string& extras_json = "",

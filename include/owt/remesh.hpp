@@ -1,0 +1,77 @@
+#pragma once
+/// Remeshing (`owtbuild remesh`): turns the raw, open, overlapping, partly flipped triangle soup
+/// into one clean, single-sided, manifold surface (see docs/remesh.md).
+///
+///  1. unsigned distance narrow band (OpenVDB) over the soup at `voxel_size`;
+///  2. a sign per band voxel that survives flipped faces and duplicate overlapping sheets;
+///  3. single-sided marching cubes on the sparse band, triangles only where the zero crossing
+///     is backed by input surface (unsigned distance at the crossing <= surface_gate voxels);
+///  4. cleanup: fan splitting at pinched vertices, largest connected component (+ optional
+///     components above a size), halfedge mesh.
+#include <owt/mesh.hpp>
+#include <owt/soup.hpp>
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace owt {
+
+enum class SignMethod {
+  /// Per voxel: the `sign_neighbours` nearest faces vote on the normal direction (sign-blind
+  /// principal axis, oriented by area-weighted majority), faces far from that axis are dropped,
+  /// a plane is fitted to the remaining centroids and the sign (and value) is taken from it.
+  plane_vote,
+  /// Generalized winding number of the (locally re-oriented) soup, evaluated with a
+  /// Barnes-Hut style tree (dipole far field, exact solid angles near).
+  winding_number,
+};
+
+struct RemeshParams {
+  double voxel_size = 0.05;       ///< metres; must be > 0
+  int sign_neighbours = 8;        ///< faces per voxel for plane_vote (>= 3)
+  SignMethod sign = SignMethod::plane_vote;  ///< see docs/remesh.md for the comparison
+  /// Triangles are emitted only where the unsigned distance at every crossing of a cell's
+  /// polygon is <= surface_gate * voxel_size (open rims end cleanly, nothing is invented).
+  double surface_gate = 1.0;
+  /// Outlier cut for the normal vote: faces whose normal makes more than this angle (degrees)
+  /// with the voted axis (either direction) do not enter the plane fit.
+  double outlier_angle_deg = 50.0;
+  /// Besides the largest component, also keep every component with more faces than this
+  /// (0 = keep only the largest).
+  std::size_t keep_components_above = 0;
+  /// Memory budget in bytes for the remesh; 0 = 75% of physical memory. A voxel size whose
+  /// estimate (estimate_remesh_memory) exceeds it is refused with a UsageError.
+  double max_memory_bytes = 0;
+  int threads = 0;  ///< 0 = all cores
+};
+
+struct RemeshResult {
+  SurfaceMesh mesh;
+  std::size_t band_voxels = 0;          ///< active voxels of the unsigned distance band
+  std::size_t signed_voxels = 0;        ///< voxels that received a sign (near the surface)
+  std::size_t faces_before_cleanup = 0; ///< marching cubes triangles after gating
+  std::size_t faces_gated = 0;          ///< marching cubes triangles refused by the gate
+  std::size_t faces_pinch_removed = 0;  ///< triangles removed to resolve pinched vertices
+  std::size_t components_before = 0;
+  std::size_t components_dropped = 0;
+  std::size_t faces_dropped = 0;        ///< faces in dropped components (floaters, sinkers)
+  std::size_t faces = 0, vertices = 0;  ///< of the final mesh
+  double estimated_memory_bytes = 0;
+  double seconds_band = 0, seconds_sign = 0, seconds_mc = 0, seconds_cleanup = 0;
+  std::vector<std::string> warnings;
+};
+
+/// Runs the whole stage. Throws UsageError for bad parameters (non-positive voxel, a voxel size
+/// whose memory estimate exceeds the budget — the message names a voxel size that fits — or a
+/// grid too large for the index range). An empty soup gives an empty mesh and a warning.
+RemeshResult remesh(const TriangleSoup& soup, const RemeshParams& params = {});
+
+/// Estimated peak bytes remesh() needs for `soup` at voxel size `voxel` (from the soup's area
+/// and face count; the band is sparse, so memory grows with area / voxel^2, not with volume).
+double estimate_remesh_memory(const TriangleSoup& soup, double voxel);
+
+/// The smallest voxel size (rounded up to 5 mm) whose memory estimate fits `budget_bytes`.
+double voxel_size_for_memory(const TriangleSoup& soup, double budget_bytes);
+
+}  // namespace owt

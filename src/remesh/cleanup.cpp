@@ -1,0 +1,130 @@
+/// Cleanup of the marching cubes output: pinched vertices (the gate can keep two opposite cells
+/// around a crossing and drop the two others, leaving a vertex with two fans) are resolved by
+/// removing the smaller fans; edge-connected components are labelled for the component filter.
+#include "remesh/remesh_internal.hpp"
+
+#include <algorithm>
+#include <numeric>
+
+namespace owt::remesh_detail {
+namespace {
+
+struct UnionFind {
+  std::vector<uint32_t> p;
+  explicit UnionFind(std::size_t n) : p(n) { std::iota(p.begin(), p.end(), 0u); }
+  uint32_t find(uint32_t x) {
+    while (p[x] != x) x = p[x] = p[p[x]];
+    return x;
+  }
+  void unite(uint32_t a, uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) p[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+}  // namespace
+
+/// Fan labelling around vertex v: faces fv[0..n) (all containing v) are grouped by shared
+/// edges (v,w). Returns the number of fans; fan[i] = group of fv[i] (0-based, dense).
+std::size_t vertex_fans(uint32_t v, const uint32_t* fv, std::size_t n, const std::vector<Tri>& tris,
+                        std::vector<uint32_t>& fan) {
+  // Small local union-find over the n faces; (other vertex, face) pairs sorted to find the
+  // faces sharing an edge (v, w). Scratch buffers are thread-local: no allocation per vertex.
+  thread_local std::vector<std::pair<uint32_t, uint32_t>> other;
+  thread_local std::vector<uint32_t> parent, id;
+  fan.resize(n);
+  other.clear();
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k)
+      if (tris[fv[i]][k] != v) other.push_back({tris[fv[i]][k], uint32_t(i)});
+  std::sort(other.begin(), other.end());
+  parent.resize(n);
+  std::iota(parent.begin(), parent.end(), 0u);
+  auto find = [&](uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (std::size_t i = 1; i < other.size(); ++i)
+    if (other[i].first == other[i - 1].first) {
+      uint32_t a = find(other[i].second), b = find(other[i - 1].second);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  std::size_t groups = 0;
+  id.assign(n, UINT32_MAX);
+  for (std::size_t i = 0; i < n; ++i) {
+    uint32_t r = find(uint32_t(i));
+    if (id[r] == UINT32_MAX) id[r] = uint32_t(groups++);
+    fan[i] = id[r];
+  }
+  return groups;
+}
+
+std::size_t split_pinched_vertices(McMesh& m) {
+  std::size_t removed_total = 0;
+  const std::size_t nv = m.positions.size();
+  std::vector<uint32_t> fan, fv;
+  for (int pass = 0; pass < 50; ++pass) {
+    std::vector<uint32_t> off(nv + 1, 0);
+    for (const Tri& t : m.tris)
+      for (int k = 0; k < 3; ++k) ++off[t[k] + 1];
+    std::partial_sum(off.begin(), off.end(), off.begin());
+    std::vector<uint32_t> list(off.back()), fill(off.begin(), off.end() - 1);
+    for (uint32_t f = 0; f < m.tris.size(); ++f)
+      for (int k = 0; k < 3; ++k) list[fill[m.tris[f][k]]++] = f;
+    std::vector<char> dead(m.tris.size(), 0);
+    std::size_t removed = 0;
+    for (uint32_t v = 0; v < nv; ++v) {
+      std::size_t n = off[v + 1] - off[v];
+      if (n < 2) continue;
+      // Faces already removed in this pass are ignored.
+      fv.clear();
+      for (uint32_t i = off[v]; i < off[v + 1]; ++i)
+        if (!dead[list[i]]) fv.push_back(list[i]);
+      if (fv.size() < 2) continue;
+      std::size_t g = vertex_fans(v, fv.data(), fv.size(), m.tris, fan);
+      if (g < 2) continue;
+      std::vector<std::size_t> size(g, 0);
+      for (uint32_t x : fan) ++size[x];
+      std::size_t keep = std::size_t(std::max_element(size.begin(), size.end()) - size.begin());
+      for (std::size_t i = 0; i < fv.size(); ++i)
+        if (fan[i] != keep && !dead[fv[i]]) {
+          dead[fv[i]] = 1;
+          ++removed;
+        }
+    }
+    if (removed == 0) break;
+    std::size_t w = 0;
+    for (std::size_t f = 0; f < m.tris.size(); ++f)
+      if (!dead[f]) m.tris[w++] = m.tris[f];
+    m.tris.resize(w);
+    removed_total += removed;
+  }
+  return removed_total;
+}
+
+std::size_t face_components(const McMesh& m, std::vector<uint32_t>& label) {
+  const std::size_t nf = m.tris.size();
+  std::vector<std::pair<uint64_t, uint32_t>> e;
+  e.reserve(3 * nf);
+  for (uint32_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      uint64_t a = m.tris[f][k], b = m.tris[f][(k + 1) % 3];
+      e.push_back({std::min(a, b) << 32 | std::max(a, b), f});
+    }
+  std::sort(e.begin(), e.end());
+  UnionFind uf(nf);
+  for (std::size_t i = 1; i < e.size(); ++i)
+    if (e[i].first == e[i - 1].first) uf.unite(e[i].second, e[i - 1].second);
+  label.assign(nf, 0);
+  std::vector<uint32_t> id(nf, UINT32_MAX);
+  std::size_t n = 0;
+  for (uint32_t f = 0; f < nf; ++f) {
+    uint32_t r = uf.find(f);
+    if (id[r] == UINT32_MAX) id[r] = uint32_t(n++);
+    label[f] = id[r];
+  }
+  return n;
+}
+
+}  // namespace owt::remesh_detail

@@ -1,0 +1,255 @@
+/// The OpenVDB part of remeshing (the only translation unit that includes OpenVDB):
+///  1. unsigned distance narrow band of the centred soup (tools::meshToVolume with
+///     UNSIGNED_DISTANCE_FIELD), band half-width surface_gate + 1.5 voxels (>= 2);
+///  2. the voxels within (surface_gate + 1) voxels of the soup are handed, leaf by leaf, to the
+///     sign estimator (sign.cpp) and stored in a second, sparser float grid;
+///  3. single-sided marching cubes over that grid's leaf nodes with the generated tables
+///     (mc_table.cpp), ambiguous faces resolved by the asymptotic decider (depends on the face's
+///     four values only, so neighbouring cells agree and the output is manifold); vertices are
+///     keyed by (edge origin voxel, axis) and shared across cells. A cell polygon is emitted only
+///     when the unsigned distance interpolated at each of its crossings is <= surface_gate
+///     voxels: the zero set of the sign field is kept only where input surface backs it.
+#include "remesh/remesh_internal.hpp"
+
+#include <owt/error.hpp>
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/MeshToVolume.h>
+#include <openvdb/tree/LeafManager.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+namespace owt::remesh_detail {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+struct SoupAdapter {
+  const CentredSoup& s;
+  double inv_h;
+  std::size_t polygonCount() const { return s.tris.size(); }
+  std::size_t pointCount() const { return s.pos.size(); }
+  std::size_t vertexCount(std::size_t) const { return 3; }
+  void getIndexSpacePoint(std::size_t n, std::size_t v, openvdb::Vec3d& pos) const {
+    const F3& p = s.pos[s.tris[n][v]];
+    pos = openvdb::Vec3d(p[0] * inv_h, p[1] * inv_h, p[2] * inv_h);
+  }
+};
+
+using FloatTree = openvdb::FloatTree;
+using Leaf = FloatTree::LeafNodeType;
+
+constexpr int kKeyBits = 20;
+constexpr uint64_t kKeyMask = (uint64_t(1) << kKeyBits) - 1;
+
+struct CellOut {
+  std::vector<std::array<uint64_t, 3>> tris;
+  std::vector<std::pair<uint64_t, Vec3>> verts;
+  std::size_t gated = 0;
+};
+
+}  // namespace
+
+McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshResult& res) {
+  McMesh out;
+  if (soup.tris.empty()) return out;
+  openvdb::initialize();
+  const double h = params.voxel_size;
+  const float gate = float(params.surface_gate * h);
+  const float sign_limit = float((params.surface_gate + 1.0) * h);
+
+  // 1. unsigned distance band.
+  auto t0 = Clock::now();
+  auto xform = openvdb::math::Transform::createLinearTransform(h);
+  SoupAdapter adapter{soup, 1.0 / h};
+  const float band = float(std::max(2.0, params.surface_gate + 1.5));
+  openvdb::FloatGrid::Ptr udf = openvdb::tools::meshToVolume<openvdb::FloatGrid>(
+      adapter, *xform, band, band, openvdb::tools::UNSIGNED_DISTANCE_FIELD);
+  res.band_voxels = udf->activeVoxelCount();
+  openvdb::CoordBBox vb = udf->evalActiveVoxelBoundingBox();
+  if (vb.empty()) return out;
+  const openvdb::Coord base = vb.min() - openvdb::Coord(8);
+  const openvdb::Coord ext = vb.max() - base;
+  if (ext.x() >= int(kKeyMask) || ext.y() >= int(kKeyMask) || ext.z() >= int(kKeyMask))
+    throw UsageError("remesh: the input spans more than 2^20 voxels along an axis at voxel size " +
+                     std::to_string(h) + " m; use a larger --voxel or crop with --aoi");
+  res.seconds_band = since(t0);
+
+  // 2. sign queries, one block per udf leaf.
+  t0 = Clock::now();
+  std::vector<const Leaf*> leaves;
+  udf->tree().getNodes(leaves);
+  std::vector<uint32_t> count(leaves.size() + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      uint32_t c = 0;
+      for (auto it = leaves[l]->cbeginValueOn(); it; ++it) c += *it < sign_limit;
+      count[l + 1] = c;
+    }
+  });
+  SignQueries q;
+  q.block_begin.resize(leaves.size() + 1);
+  std::partial_sum(count.begin(), count.end(), q.block_begin.begin());
+  const std::size_t np = q.block_begin.back();
+  q.points.resize(np);
+  q.udf.resize(np);
+  std::vector<uint16_t> offs(np);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      std::size_t o = q.block_begin[l];
+      for (auto it = leaves[l]->cbeginValueOn(); it; ++it) {
+        if (!(*it < sign_limit)) continue;
+        openvdb::Coord c = it.getCoord();
+        q.points[o] = {float(c.x() * h), float(c.y() * h), float(c.z() * h)};
+        q.udf[o] = *it;
+        offs[o] = uint16_t(it.pos());
+        ++o;
+      }
+    }
+  });
+  std::vector<float> value;
+  estimate_signs(soup, q, h, params, value);
+  res.signed_voxels = np;
+
+  openvdb::FloatGrid::Ptr sg = openvdb::FloatGrid::create(0.f);
+  std::vector<Leaf*> sleaves(leaves.size(), nullptr);
+  for (std::size_t l = 0; l < leaves.size(); ++l) {
+    if (q.block_begin[l] == q.block_begin[l + 1]) continue;
+    sleaves[l] = new Leaf(leaves[l]->origin(), 0.f, false);
+    sg->tree().addLeaf(sleaves[l]);
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
+    for (std::size_t l = r.begin(); l < r.end(); ++l)
+      for (std::size_t i = q.block_begin[l]; i < q.block_begin[l + 1]; ++i)
+        if (std::isfinite(value[i])) sleaves[l]->setValueOn(offs[i], value[i]);
+  });
+  std::vector<const Leaf*> mleaves;
+  for (Leaf* l : sleaves)
+    if (l) mleaves.push_back(l);
+  q = SignQueries();
+  value = std::vector<float>();
+  res.seconds_sign = since(t0);
+
+  // 3. marching cubes over the signed leaves.
+  t0 = Clock::now();
+  std::vector<CellOut> outs(mleaves.size());
+  const FloatTree& st = sg->tree();
+  const FloatTree& ut = udf->tree();
+  const Vec3 centre = soup.centre;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mleaves.size(), 8), [&](const auto& r) {
+    openvdb::tree::ValueAccessor<const FloatTree> sacc(st), uacc(ut);
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      CellOut& co = outs[l];
+      for (auto it = mleaves[l]->cbeginValueOn(); it; ++it) {
+        const openvdb::Coord c0 = it.getCoord();
+        float v[8], u[8];
+        unsigned cc = 0;
+        bool ok = true;
+        for (int k = 0; k < 8 && ok; ++k) {
+          openvdb::Coord ck(c0.x() + (k & 1), c0.y() + ((k >> 1) & 1), c0.z() + ((k >> 2) & 1));
+          ok = k == 0 ? (v[0] = *it, true) : sacc.probeValue(ck, v[k]);
+          if (v[k] < 0) cc |= 1u << k;
+        }
+        if (!ok || cc == 0 || cc == 255) continue;
+        unsigned cb = 0;
+        for (int f = 0; f < 6; ++f) {
+          const int* fc = kMcFaceCorner[f];
+          bool n0 = v[fc[0]] < 0, n1 = v[fc[1]] < 0, n2 = v[fc[2]] < 0, n3 = v[fc[3]] < 0;
+          if (n0 == n2 && n1 == n3 && n0 != n1) {
+            double a = v[fc[0]], b = v[fc[1]], c = v[fc[2]], d = v[fc[3]];
+            double den = a + c - b - d;
+            double saddle = den != 0 ? (a * c - b * d) / den : 0.0;
+            if (saddle < 0) cb |= 1u << f;
+          }
+        }
+        for (int k = 0; k < 8; ++k) {
+          openvdb::Coord ck(c0.x() + (k & 1), c0.y() + ((k >> 1) & 1), c0.z() + ((k >> 2) & 1));
+          u[k] = uacc.getValue(ck);
+        }
+        const McCase& mc = mc_case(cc, cb);
+        const uint64_t cx = uint64_t(c0.x() - base.x()), cy = uint64_t(c0.y() - base.y()),
+                       cz = uint64_t(c0.z() - base.z());
+        const uint64_t ckey = ((cx << kKeyBits | cy) << kKeyBits | cz) << 3;
+        for (int li = 0; li < mc.nloops; ++li) {
+          const McLoop& L = mc.loop[li];
+          uint64_t keys[12];
+          Vec3 pos[12];
+          bool pass = true;
+          for (int j = 0; j < L.n; ++j) {
+            int e = L.edge[j];
+            int a = kMcEdgeCorner[e][0], b = kMcEdgeCorner[e][1], ax = kMcEdgeAxis[e];
+            float t = v[a] / (v[a] - v[b]);
+            t = std::min(0.999f, std::max(0.001f, t));
+            if (u[a] + t * (u[b] - u[a]) > gate) pass = false;
+            uint64_t ex = cx + (a & 1), ey = cy + ((a >> 1) & 1), ez = cz + ((a >> 2) & 1);
+            keys[j] = (((ex << kKeyBits | ey) << kKeyBits | ez) << 3) | uint64_t(ax);
+            double g[3] = {double(c0.x() + (a & 1)), double(c0.y() + ((a >> 1) & 1)),
+                           double(c0.z() + ((a >> 2) & 1))};
+            g[ax] += t;
+            pos[j] = Vec3(centre.x + g[0] * h, centre.y + g[1] * h, centre.z + g[2] * h);
+          }
+          int ntri = L.apex >= 0 ? L.n - 2 : L.n;
+          if (!pass) {
+            co.gated += ntri;
+            continue;
+          }
+          for (int j = 0; j < L.n; ++j) co.verts.push_back({keys[j], pos[j]});
+          if (L.apex >= 0) {
+            for (int j = 1; j + 1 < L.n; ++j)
+              co.tris.push_back({keys[L.apex], keys[(L.apex + j) % L.n], keys[(L.apex + j + 1) % L.n]});
+          } else {
+            Vec3 m{0, 0, 0};
+            for (int j = 0; j < L.n; ++j) m += pos[j];
+            uint64_t mk = ckey | uint64_t(4 + li);
+            co.verts.push_back({mk, m / double(L.n)});
+            for (int j = 0; j < L.n; ++j) co.tris.push_back({mk, keys[j], keys[(j + 1) % L.n]});
+          }
+        }
+      }
+    }
+  });
+  sg.reset();
+  udf.reset();
+
+  // Shared vertices: sort by key, renumber.
+  std::vector<std::size_t> toff(outs.size() + 1, 0), voff(outs.size() + 1, 0);
+  for (std::size_t i = 0; i < outs.size(); ++i) {
+    toff[i + 1] = toff[i] + outs[i].tris.size();
+    voff[i + 1] = voff[i] + outs[i].verts.size();
+    res.faces_gated += outs[i].gated;
+  }
+  std::vector<std::pair<uint64_t, Vec3>> verts(voff.back());
+  tbb::parallel_for(std::size_t(0), outs.size(), [&](std::size_t i) {
+    std::copy(outs[i].verts.begin(), outs[i].verts.end(), verts.begin() + voff[i]);
+    outs[i].verts = {};
+  });
+  tbb::parallel_sort(verts.begin(), verts.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<uint64_t> vkeys;
+  vkeys.reserve(verts.size() / 3);
+  out.positions.reserve(verts.size() / 3);
+  for (std::size_t i = 0; i < verts.size(); ++i)
+    if (i == 0 || verts[i].first != verts[i - 1].first) {
+      vkeys.push_back(verts[i].first);
+      out.positions.push_back(verts[i].second);
+    }
+  verts = {};
+  out.tris.resize(toff.back());
+  tbb::parallel_for(std::size_t(0), outs.size(), [&](std::size_t i) {
+    for (std::size_t t = 0; t < outs[i].tris.size(); ++t) {
+      Tri& T = out.tris[toff[i] + t];
+      for (int k = 0; k < 3; ++k)
+        T[k] = uint32_t(std::lower_bound(vkeys.begin(), vkeys.end(), outs[i].tris[t][k]) - vkeys.begin());
+    }
+    outs[i].tris = {};
+  });
+  res.seconds_mc = since(t0);
+  return out;
+}
+
+}  // namespace owt::remesh_detail

@@ -8,5 +8,5 @@ target_compile_definitions(owt_tests PRIVATE
   OWT_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   OWT_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
   OWT_BINARY="$<TARGET_FILE:owtbuild>")
-# add_dependencies(owt_tests owtbuild)  # re-enabled once the CLI links
+add_dependencies(owt_tests owtbuild)
 gtest_discover_tests(owt_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -44,6 +44,10 @@ struct TriangleSoup {
   double area() const;
 };
 
+/// Concatenates soups (in order) into one: indices offset, materials shared when they have the
+/// same name, texture path and data. Parts are copied in parallel.
+TriangleSoup concatenate_soups(const std::vector<TriangleSoup>& parts);
+
 /// Appends `other` to `dst`, offsetting indices and remapping materials (materials with the same
 /// name and texture are shared). UVs/materials are padded when only one side has them.
 void append_soup(TriangleSoup& dst, const TriangleSoup& other);

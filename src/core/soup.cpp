@@ -1,8 +1,9 @@
 // TriangleSoup helpers: bounding box, area, concatenation, XY crop, vertex compaction.
 #include <owt/soup.hpp>
 
-#include <map>
-#include <tuple>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 
 namespace owt {
 
@@ -18,45 +19,66 @@ double TriangleSoup::area() const {
   return a;
 }
 
-void append_soup(TriangleSoup& dst, const TriangleSoup& src) {
-  const std::size_t f0 = dst.triangles.size();
-  const uint32_t v0 = static_cast<uint32_t>(dst.positions.size());
-  // Material remap: share identical (name, texture) materials.
-  std::vector<int32_t> remap(src.materials.size(), -1);
-  for (std::size_t m = 0; m < src.materials.size(); ++m) {
-    const Material& sm = src.materials[m];
-    for (std::size_t d = 0; d < dst.materials.size(); ++d) {
-      const Material& dm = dst.materials[d];
-      if (dm.name == sm.name && dm.texture_path == sm.texture_path && dm.texture_data == sm.texture_data) {
-        remap[m] = static_cast<int32_t>(d);
-        break;
-      }
-    }
-    if (remap[m] < 0) {
-      remap[m] = static_cast<int32_t>(dst.materials.size());
-      dst.materials.push_back(sm);
-    }
-  }
-  dst.positions.insert(dst.positions.end(), src.positions.begin(), src.positions.end());
-  dst.triangles.reserve(f0 + src.triangles.size());
-  for (const Tri& t : src.triangles) dst.triangles.push_back({t[0] + v0, t[1] + v0, t[2] + v0});
+namespace {
 
-  const bool want_materials = dst.has_materials() || src.has_materials();
-  if (want_materials) {
-    dst.face_material.resize(f0, -1);
+// Index of `m` in `materials` (same name, texture path and embedded data), appending it if new.
+int32_t shared_material_index(std::vector<Material>& materials, const Material& m) {
+  for (std::size_t d = 0; d < materials.size(); ++d) {
+    const Material& dm = materials[d];
+    if (dm.name == m.name && dm.texture_path == m.texture_path && dm.texture_data == m.texture_data)
+      return static_cast<int32_t>(d);
+  }
+  materials.push_back(m);
+  return static_cast<int32_t>(materials.size() - 1);
+}
+
+}  // namespace
+
+TriangleSoup concatenate_soups(const std::vector<TriangleSoup>& parts) {
+  TriangleSoup dst;
+  const std::size_t n = parts.size();
+  // Offsets of every part, and the shared material table (serial: tiny).
+  std::vector<std::size_t> v_off(n + 1, 0), f_off(n + 1, 0);
+  std::vector<std::vector<int32_t>> remap(n);
+  bool want_materials = false, want_uvs = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    v_off[i + 1] = v_off[i] + parts[i].positions.size();
+    f_off[i + 1] = f_off[i] + parts[i].triangles.size();
+    for (const Material& m : parts[i].materials) remap[i].push_back(shared_material_index(dst.materials, m));
+    want_materials |= parts[i].has_materials();
+    want_uvs |= parts[i].has_uvs();
+  }
+  dst.positions.resize(v_off[n]);
+  dst.triangles.resize(f_off[n]);
+  if (want_materials) dst.face_material.assign(f_off[n], -1);
+  if (want_uvs) dst.corner_uvs.assign(3 * f_off[n], Vec2f{});
+  // Copy the parts in parallel into their slices.
+  tbb::parallel_for(std::size_t(0), n, [&](std::size_t i) {
+    const TriangleSoup& src = parts[i];
+    std::copy(src.positions.begin(), src.positions.end(), dst.positions.begin() + std::ptrdiff_t(v_off[i]));
+    const uint32_t v0 = static_cast<uint32_t>(v_off[i]);
+    Tri* out = dst.triangles.data() + f_off[i];
     for (std::size_t f = 0; f < src.triangles.size(); ++f) {
-      int32_t m = src.material_of(f);
-      dst.face_material.push_back(m >= 0 ? remap[m] : -1);
+      const Tri& t = src.triangles[f];
+      out[f] = {t[0] + v0, t[1] + v0, t[2] + v0};
     }
-  }
-  const bool want_uvs = dst.has_uvs() || src.has_uvs();
-  if (want_uvs) {
-    dst.corner_uvs.resize(3 * f0);
+    if (src.has_materials())
+      for (std::size_t f = 0; f < src.triangles.size(); ++f) {
+        const int32_t m = src.face_material[f];
+        dst.face_material[f_off[i] + f] = m >= 0 ? remap[i][std::size_t(m)] : -1;
+      }
     if (src.has_uvs())
-      dst.corner_uvs.insert(dst.corner_uvs.end(), src.corner_uvs.begin(), src.corner_uvs.end());
-    else
-      dst.corner_uvs.resize(3 * dst.triangles.size());
-  }
+      std::copy(src.corner_uvs.begin(), src.corner_uvs.end(), dst.corner_uvs.begin() + std::ptrdiff_t(3 * f_off[i]));
+  });
+  return dst;
+}
+
+void append_soup(TriangleSoup& dst, const TriangleSoup& src) {
+  // Both as parts of one concatenation (copies dst once; fine for the few callers).
+  std::vector<TriangleSoup> parts(2);
+  parts[0] = std::move(dst);
+  parts[1] = src;
+  dst = concatenate_soups(parts);
 }
 
 void compact_vertices(TriangleSoup& soup) {

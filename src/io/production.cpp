@@ -157,13 +157,8 @@ Ingested read_production(const std::string& path, const IngestParams& params) {
   progress.done();
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);  // the first failing tile in name order
-  std::size_t nv = 0, nf = 0;
-  for (auto& s : parts) nv += s.positions.size(), nf += s.triangles.size();
-  out.soup.positions.reserve(nv);
-  out.soup.triangles.reserve(nf);
+  out.soup = concatenate_soups(parts);
   for (std::size_t i = 0; i < parts.size(); ++i) {
-    append_soup(out.soup, parts[i]);
-    TriangleSoup().positions.swap(parts[i].positions);
     out.faces_cropped += cropped[i];
     out.warnings.insert(out.warnings.end(), warns[i].begin(), warns[i].end());
   }

@@ -1,0 +1,110 @@
+// End-to-end stage checks on real and bundled data: the remesh targets of issue 3 on the
+// bundled sample inset (measured with eval against its truth and with diagnose), the real
+// Helsinki crop remeshed to one manifold component, and `owtbuild run` writing its outputs.
+#include <owt/diagnose.hpp>
+#include <owt/eval.hpp>
+#include <owt/io.hpp>
+#include <owt/mesh.hpp>
+#include <owt/remesh.hpp>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kSample = std::string(OWT_DATA_DIR) + "/samples/tiny-1";
+const std::string kHelsinki = std::string(OWT_SHARED_DATA_DIR) + "/helsinki-sum-cc/tiny_test_c.ply";
+
+// The sample remeshed once at the default voxel size, shared by the tests below.
+const owt::TriangleSoup& sample_remeshed() {
+  static const owt::TriangleSoup soup = [] {
+    owt::Ingested in = owt::read_input(kSample + "/production");
+    owt::RemeshParams p;  // defaults: 0.05 m voxel, plane-vote sign
+    return owt::soup_from_mesh(owt::remesh(in.soup, p).mesh);
+  }();
+  return soup;
+}
+}  // namespace
+
+TEST(PipelineRemesh, SampleInsetIsOneCleanManifoldSheet) {
+  const owt::TriangleSoup& r = sample_remeshed();
+  ASSERT_GT(r.num_faces(), 1000u);
+  owt::MeshDiagnostics d = owt::inspect(r);
+  EXPECT_EQ(d.components, 1u);
+  EXPECT_EQ(d.nonmanifold_edges, 0u);
+  EXPECT_EQ(d.nonmanifold_vertices, 0u);
+  EXPECT_EQ(d.inconsistent_edges, 0u);
+  EXPECT_EQ(d.self_intersecting_pairs, 0u);
+  EXPECT_EQ(d.duplicate_faces, 0u);
+}
+
+TEST(PipelineRemesh, SampleInsetMeetsDistanceAndSingleSidednessTargets) {
+  const double voxel = 0.05;
+  const owt::TriangleSoup& r = sample_remeshed();
+  // Truth: visible terrain + walls and roofs; cropped to the truth domain like `owtbuild eval`.
+  fs::path tmp = fs::temp_directory_path() / ("owt_pipeline_" + std::to_string(::getpid()) + ".ply");
+  owt::write_ply(tmp.string(), r);
+  owt::EvalParams ep;
+  ep.truth_dir = kSample;
+  ep.what = "remesh";
+  nlohmann::json j = owt::evaluate(tmp.string(), ep);
+  fs::remove(tmp);
+  const double ratio = j["area"]["ratio"].get<double>();
+  EXPECT_GE(ratio, 0.95);
+  EXPECT_LE(ratio, 1.10);  // a double-sided shell would score about 2
+  EXPECT_LE(j["distance"]["both"]["rms"].get<double>(), 0.5 * voxel) << j["distance"].dump();
+  EXPECT_LE(j["distance"]["both"]["p95"].get<double>(), voxel) << j["distance"].dump();
+}
+
+TEST(PipelineRemesh, HelsinkiCropBecomesOneManifoldComponent) {
+  if (!fs::exists(kHelsinki)) GTEST_SKIP() << "shared data not present";
+  owt::Ingested in = owt::read_input(kHelsinki);
+  owt::RemeshResult res = owt::remesh(in.soup, owt::RemeshParams{});
+  owt::TriangleSoup r = owt::soup_from_mesh(res.mesh);
+  owt::MeshDiagnostics d = owt::inspect(r);
+  EXPECT_EQ(d.components, 1u);
+  EXPECT_EQ(d.nonmanifold_edges, 0u);
+  EXPECT_EQ(d.nonmanifold_vertices, 0u);
+  EXPECT_EQ(d.self_intersecting_pairs, 0u);
+  // Single-sided: never more than the source area (the crop is one open sheet already). Known
+  // limit (docs/status.md): about 16% of the source area, mostly ground pieces cut off from the
+  // main sheet, is lost today (ratio measured 0.84); the lower bound guards against regressions.
+  const double ratio = d.area_m2 / in.soup.area();
+  EXPECT_GT(ratio, 0.80) << d.area_m2;
+  EXPECT_LT(ratio, 1.10) << d.area_m2;
+  // And it stays on the source surface.
+  owt::DistanceParams dp;
+  dp.samples_per_m2 = 20;
+  owt::SymmetricDistance sd = owt::symmetric_distance(r, in.soup, dp);
+  EXPECT_LT(sd.a_to_b.rms, 0.05);
+}
+
+TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
+  fs::path out = fs::temp_directory_path() / ("owt_run_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  std::string cmd = std::string(OWT_BINARY) + " run " + kSample + "/production -o " + out.string() +
+                    " --voxel 0.1 --quiet";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  owt::PlyMesh m = owt::read_ply((out / "remeshed.ply").string(), nullptr);
+  EXPECT_GT(m.soup.num_faces(), 1000u);
+  EXPECT_TRUE(owt::check_manifold(m.soup).manifold());
+  std::ifstream rf(out / "report.json");
+  nlohmann::json rep = nlohmann::json::parse(rf);
+  std::vector<std::string> names;
+  for (auto& s : rep["stages"]) {
+    names.push_back(s["name"]);
+    EXPECT_GE(s["seconds"].get<double>(), 0.0);
+    EXPECT_GT(s["peak_memory_mb"].get<double>(), 0.0);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh"}));
+  EXPECT_EQ(rep["stages"][2]["counts"]["faces"].get<std::size_t>(), m.soup.num_faces());
+  EXPECT_EQ(rep["georeference"]["srs"], "EPSG:32633");
+  for (auto& e : fs::directory_iterator(out))  // no staging left behind
+    EXPECT_EQ(e.path().filename().string().find(".staging"), std::string::npos) << e.path();
+  fs::remove_all(out);
+}

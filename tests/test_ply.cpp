@@ -14,37 +14,16 @@
 #include <random>
 #include <sstream>
 
+#include "test_support.hpp"
+
 namespace fs = std::filesystem;
 using namespace owt;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    static int counter = 0;
-    std::random_device rd;
-    path = fs::temp_directory_path() / ("owt_test_ply_" + std::to_string(rd()) + "_" + std::to_string(counter++));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream os(path, std::ios::binary);
-  os.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream is(path, std::ios::binary);
-  std::stringstream ss;
-  ss << is.rdbuf();
-  return ss.str();
-}
+using owt_test::TempDir;
+using owt_test::write_bytes;
+using owt_test::slurp;
 
 /// A (nx x ny) grid of quads split into triangles, far from the origin (float would lose precision).
 TriangleSoup grid_soup(int nx, int ny, bool uvs) {

@@ -1,0 +1,194 @@
+/// Bake: rasterises the destination triangles in UV space (texel centres), casts for every
+/// covered texel two rays along the face normal into the source (RayCaster, Embree), samples
+/// the source texture bilinearly at the nearest hit, then dilates the gutters. Rows of a page
+/// are processed in bands of 32 in parallel (TBB); faces are binned by band first.
+/// Also: retexture() (the whole stage) and write_textured_mesh().
+#include "texture/texture_internal.hpp"
+
+#include <owt/error.hpp>
+#include <owt/io.hpp>
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+namespace owt {
+namespace {
+
+constexpr int kBand = 32;
+constexpr std::size_t kBatch = 256;
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<int, 2>>& page_sizes,
+                        const TriangleSoup& source, const std::vector<Image>& source_textures,
+                        const TextureParams& params, BakeStats* stats_out) {
+  auto t0 = std::chrono::steady_clock::now();
+  const std::size_t nf = dst.num_faces();
+  if (!dst.has_uvs() || dst.corner_uvs.size() != 3 * nf) throw UsageError("bake: destination has no per-corner UVs");
+  if (dst.face_material.size() != nf) throw UsageError("bake: destination has no per-face page index");
+  for (const auto& ps : page_sizes)
+    if (ps[0] <= 0 || ps[1] <= 0 || ps[0] > 32768 || ps[1] > 32768) throw UsageError("bake: bad page size");
+  for (const Tri& t : dst.triangles)
+    for (uint32_t v : t)
+      if (v >= dst.num_vertices()) throw UsageError("bake: destination has an out-of-range vertex index");
+  for (const Tri& t : source.triangles)
+    for (uint32_t v : t)
+      if (v >= source.num_vertices()) throw UsageError("bake: source has an out-of-range vertex index");
+  const double dist = params.ray_distance > 0 ? params.ray_distance : 4.0 * params.texel_size + 0.25;
+
+  tex::RayCaster caster(source);
+  std::vector<Image> pages(page_sizes.size());
+  BakeStats stats;
+  std::atomic<std::size_t> texels{0}, hits{0};
+  tbb::task_arena arena(tex::thread_count(params.threads));
+  for (std::size_t p = 0; p < pages.size(); ++p) {
+    const int W = page_sizes[p][0], H = page_sizes[p][1];
+    Image& img = pages[p];
+    img.width = W;
+    img.height = H;
+    img.channels = 3;
+    img.pixels.resize(std::size_t(W) * H * 3);
+    for (std::size_t i = 0; i < std::size_t(W) * H; ++i)
+      for (int c = 0; c < 3; ++c) img.pixels[3 * i + c] = params.background[c];
+    std::vector<uint8_t> mask(std::size_t(W) * H, 0);
+    // Bin faces by row band.
+    const int nbands = (H + kBand - 1) / kBand;
+    std::vector<std::vector<uint32_t>> band_faces(static_cast<std::size_t>(nbands));
+    for (std::size_t f = 0; f < nf; ++f) {
+      if (dst.face_material[f] != int32_t(p)) continue;
+      double y0 = INFINITY, y1 = -INFINITY;
+      for (int k = 0; k < 3; ++k) {
+        double Y = (1.0 - dst.corner_uvs[3 * f + k].v) * H;
+        y0 = std::min(y0, Y), y1 = std::max(y1, Y);
+      }
+      if (!(y1 >= 0 && y0 <= H)) continue;
+      int b0 = std::max(0, int(std::floor(y0)) / kBand), b1 = std::min(nbands - 1, int(std::floor(y1)) / kBand);
+      for (int b = b0; b <= b1; ++b) band_faces[std::size_t(b)].push_back(uint32_t(f));
+    }
+    arena.execute([&] {
+      tbb::parallel_for(0, nbands, [&](int b) {
+        const int row0 = b * kBand, row1 = std::min(H, row0 + kBand);
+        std::vector<int32_t> face(std::size_t(W) * (row1 - row0), -1);
+        std::vector<std::array<float, 2>> bary(face.size());
+        for (uint32_t f : band_faces[std::size_t(b)]) {
+          double X[3], Y[3];
+          for (int k = 0; k < 3; ++k) {
+            X[k] = dst.corner_uvs[3 * f + k].u * double(W);
+            Y[k] = (1.0 - dst.corner_uvs[3 * f + k].v) * double(H);
+          }
+          double area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]);
+          if (!(std::fabs(area) > 1e-12)) continue;
+          double inv = 1.0 / area;
+          int xa = std::max(0, int(std::floor(std::min({X[0], X[1], X[2]}) - 0.5)));
+          int xb = std::min(W - 1, int(std::ceil(std::max({X[0], X[1], X[2]}) - 0.5)));
+          int ya = std::max(row0, int(std::floor(std::min({Y[0], Y[1], Y[2]}) - 0.5)));
+          int yb = std::min(row1 - 1, int(std::ceil(std::max({Y[0], Y[1], Y[2]}) - 0.5)));
+          const double eps = -1e-6;
+          for (int y = ya; y <= yb; ++y)
+            for (int x = xa; x <= xb; ++x) {
+              double px = x + 0.5, py = y + 0.5;
+              double w1 = ((px - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (py - Y[0])) * inv;
+              double w2 = ((X[1] - X[0]) * (py - Y[0]) - (px - X[0]) * (Y[1] - Y[0])) * inv;
+              double w0 = 1.0 - w1 - w2;
+              if (w0 < eps || w1 < eps || w2 < eps) continue;
+              std::size_t i = std::size_t(y - row0) * W + x;
+              face[i] = int32_t(f);
+              bary[i] = {float(w1), float(w2)};
+            }
+        }
+        // Rays in batches.
+        std::vector<std::size_t> idx;
+        std::vector<Vec3> pts, nrm;
+        std::vector<tex::RayHit> hit(kBatch);
+        idx.reserve(kBatch);
+        pts.reserve(kBatch);
+        nrm.reserve(kBatch);
+        std::size_t local_texels = 0, local_hits = 0;
+        auto flush = [&] {
+          caster.nearest_both_ways(pts.data(), nrm.data(), pts.size(), dist, params.packets, hit.data());
+          for (std::size_t j = 0; j < pts.size(); ++j) {
+            if (hit[j].face < 0) continue;
+            const tex::RayHit& h = hit[j];
+            auto c = sample_texture(source, source_textures, std::size_t(h.face),
+                                    {1.0 - double(h.b1) - double(h.b2), double(h.b1), double(h.b2)});
+            std::size_t gi = idx[j] + std::size_t(row0) * W;
+            uint8_t* px = img.pixels.data() + 3 * gi;
+            for (int k = 0; k < 3; ++k) px[k] = uint8_t(std::lround(std::clamp(c[k], 0.f, 1.f) * 255.f));
+            mask[gi] = 1;
+            ++local_hits;
+          }
+          idx.clear();
+          pts.clear();
+          nrm.clear();
+        };
+        for (std::size_t i = 0; i < face.size(); ++i) {
+          if (face[i] < 0) continue;
+          std::size_t f = std::size_t(face[i]);
+          double b1 = bary[i][0], b2 = bary[i][1], b0 = 1.0 - b1 - b2;
+          Vec3 a = dst.corner(f, 0), bb = dst.corner(f, 1), cc = dst.corner(f, 2);
+          idx.push_back(i);
+          pts.push_back(a * b0 + bb * b1 + cc * b2);
+          nrm.push_back(normalized(triangle_area_vector(a, bb, cc)));
+          ++local_texels;
+          if (pts.size() == kBatch) flush();
+        }
+        if (!pts.empty()) flush();
+        texels += local_texels;
+        hits += local_hits;
+      });
+    });
+    stats.texels_dilated += tex::dilate(img, mask, params.gutter + 2);
+  }
+  stats.texels = texels;
+  stats.texels_hit = hits;
+  stats.rays = 2 * stats.texels;
+  stats.seconds = seconds_since(t0);
+  if (stats_out) *stats_out = stats;
+  return pages;
+}
+
+TexturedMesh retexture(const TriangleSoup& destination, const TriangleSoup& source, const TextureParams& params,
+                       const std::vector<int32_t>* face_segment) {
+  if (destination.num_faces() == 0) throw UsageError("texture: the destination mesh has no faces");
+  TexturedMesh out;
+  auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::array<int, 2>> sizes;
+  out.soup = make_atlas_uvs(destination, params, face_segment, &sizes, &out.charts, &out.charts_split);
+  out.seconds_param = seconds_since(t0);
+  std::vector<Image> textures = load_textures(source);
+  out.pages = bake(out.soup, sizes, source, textures, params, &out.bake);
+  double total = 0;
+  for (auto& s : sizes) total += double(s[0]) * s[1];
+  out.atlas_fill = total > 0 ? double(out.bake.texels) / total : 0;
+  return out;
+}
+
+void write_textured_mesh(TexturedMesh& mesh, const std::string& dir, const std::string& stem,
+                         const std::string& extras_json, const Vec3& offset) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir);
+  if (mesh.pages.size() != mesh.soup.materials.size())
+    throw UsageError("write_textured_mesh: pages and materials differ in number");
+  for (std::size_t p = 0; p < mesh.pages.size(); ++p) {
+    std::string name = stem + "_atlas" + std::to_string(p);
+    std::string path = (fs::absolute(fs::path(dir)) / (name + ".png")).lexically_normal().string();
+    write_image(path, mesh.pages[p]);
+    mesh.soup.materials[p].name = name;
+    mesh.soup.materials[p].texture_path = path;
+    mesh.soup.materials[p].texture_data.reset();
+  }
+  write_obj((fs::path(dir) / (stem + ".obj")).string(), mesh.soup);
+  write_glb((fs::path(dir) / (stem + ".glb")).string(), mesh.soup, extras_json, offset);
+}
+
+}  // namespace owt

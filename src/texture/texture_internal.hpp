@@ -1,0 +1,73 @@
+#pragma once
+/// Internals of the texture module shared by its translation units (not installed).
+#include <owt/texture.hpp>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace owt::tex {
+
+/// Nearest source hit of a query: face index (-1 = none), distance and the barycentric weights
+/// of corners 1 and 2 of that face.
+struct RayHit {
+  int32_t face = -1;
+  float t = 0, b1 = 0, b2 = 0;
+};
+
+/// Embree 3 scene over a soup (src/texture/raycast.cpp, the only TU that includes Embree).
+/// Coordinates are shifted by the soup's bbox centre so that float precision holds far from
+/// the origin. Thread safe for queries after construction.
+class RayCaster {
+ public:
+  explicit RayCaster(const TriangleSoup& source);
+  ~RayCaster();
+  RayCaster(const RayCaster&) = delete;
+  RayCaster& operator=(const RayCaster&) = delete;
+  /// For each point: rays along +normal and -normal from the point (length `dist`); the nearer
+  /// hit wins. `packets`: rtcIntersect8 over groups of 8 queries, else rtcIntersect1.
+  void nearest_both_ways(const Vec3* points, const Vec3* normals, std::size_t n, double dist, bool packets,
+                         RayHit* out) const;
+  /// True when this Embree build traces 8-wide packets natively.
+  bool native_packets() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Bilinear lookup (texel centres at (i+0.5)/W, v up), clamped at the borders; RGB in [0,1].
+std::array<float, 3> sample_bilinear(const Image& image, float u, float v);
+
+/// Fills texels with mask 0 from the mean of their 8 neighbours with mask 1, `passes` times
+/// (each pass grows the filled region by one texel). Returns the number of texels filled.
+std::size_t dilate(Image& image, std::vector<uint8_t>& mask, int passes);
+
+/// Vertices welded by exact position: per vertex of the soup its welded id.
+std::vector<uint32_t> weld_exact(const TriangleSoup& soup, std::size_t* count);
+
+/// Face adjacency through welded edges: for each face and edge k (corners k,k+1), the face
+/// across (only when exactly two faces share the edge), else -1.
+std::vector<std::array<int32_t, 3>> face_adjacency(const TriangleSoup& soup, const std::vector<uint32_t>& weld);
+
+/// LSCM (least squares conformal map) of one chart: `faces` index the soup's triangles,
+/// `weld` maps vertices to welded ids. Returns per chart corner (3 per face, chart order) a UV in
+/// metres-like units (two pins at their plane-projected positions). Falls back to the
+/// projection onto the chart's mean plane when the solve fails.
+std::vector<std::array<double, 2>> lscm_chart(const TriangleSoup& soup, const std::vector<uint32_t>& weld,
+                                              const std::vector<uint32_t>& faces);
+
+/// Rectangle packing (skyline, bottom-left, with 90° rotations). Input sizes (w,h);
+/// output per rectangle page, x, y, rotated. A rectangle larger than the page gets page -1.
+struct PackedRect {
+  int page = -1, x = 0, y = 0;
+  bool rotated = false;
+};
+std::vector<PackedRect> pack_rectangles(const std::vector<std::array<int, 2>>& sizes, int page_size,
+                                        std::vector<std::array<int, 2>>* used_extent);
+
+/// Threads to use for a `threads` parameter (0 = all cores).
+int thread_count(int threads);
+
+}  // namespace owt::tex

@@ -11,7 +11,7 @@ mkdir -p fuzz/corpus-run
 status=0
 for name in obj mtl ply metadata gltf; do
   work="fuzz/corpus-run/$name"
-  mkdir -p "$work"
+  mkdir -p "$work" "fuzz/corpus/$name"
   log="$BUILD_DIR/fuzz_$name.log"
   if "$BUILD_DIR/fuzz/fuzz_$name" -max_total_time="$SECONDS_EACH" -max_len=65536 -rss_limit_mb=2048 \
        -timeout=10 -artifact_prefix="$BUILD_DIR/crash_${name}_" "$work" "fuzz/corpus/$name" >"$log" 2>&1; then

@@ -7,6 +7,7 @@ file(GLOB OWT_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/remesh/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/segment/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/texture/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/lod/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/synth/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cpp)

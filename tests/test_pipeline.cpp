@@ -88,7 +88,7 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
   fs::path out = fs::temp_directory_path() / ("owt_run_" + std::to_string(::getpid()));
   fs::remove_all(out);
   std::string cmd = std::string(OWT_BINARY) + " run " + kSample + "/production -o " + out.string() +
-                    " --voxel 0.1 --quiet";
+                    " --voxel 0.1 --texel 0.05 --bare-earth " + kSample + "/bare_earth.obj --quiet";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   owt::PlyMesh m = owt::read_ply((out / "remeshed.ply").string(), nullptr);
   EXPECT_GT(m.soup.num_faces(), 1000u);
@@ -101,7 +101,25 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
     EXPECT_GE(s["seconds"].get<double>(), 0.0);
     EXPECT_GT(s["peak_memory_mb"].get<double>(), 0.0);
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "segment", "texture", "plane_atlas"}));
+  // segmented.ply: the same mesh with the three int face properties of the contract.
+  owt::PlyMesh seg = owt::read_ply((out / "segmented.ply").string(), nullptr);
+  ASSERT_EQ(seg.soup.num_faces(), m.soup.num_faces());
+  std::vector<std::string> props;
+  for (auto& p : seg.face_int_properties) props.push_back(p.first);
+  EXPECT_EQ(props, (std::vector<std::string>{"label", "segment", "building"}));
+  std::size_t building_faces = 0;
+  for (int32_t l : seg.face_int_properties[0].second) building_faces += l == 1;
+  EXPECT_GT(building_faces, 0u);
+  EXPECT_GE(rep["stages"][3]["counts"]["buildings"].get<int>(), 1);
+  // Textured outputs and one artist atlas per building.
+  EXPECT_TRUE(fs::exists(out / "textured.obj"));
+  EXPECT_TRUE(fs::exists(out / "textured.glb"));
+  EXPECT_GE(rep["stages"][4]["counts"]["coverage"].get<double>(), 0.95);
+  EXPECT_TRUE(fs::exists(out / "buildings/0/planes.png"));
+  std::ifstream pj(out / "buildings/0/planes.json");
+  nlohmann::json planes = nlohmann::json::parse(pj);
+  EXPECT_GE(planes["planes"].size(), 4u);
   EXPECT_EQ(rep["stages"][2]["counts"]["faces"].get<std::size_t>(), m.soup.num_faces());
   EXPECT_EQ(rep["georeference"]["srs"], "EPSG:32633");
   for (auto& e : fs::directory_iterator(out))  // no staging left behind

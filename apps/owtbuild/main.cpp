@@ -115,6 +115,36 @@ int main(int argc, char** argv) {
   rem->add_option("--aoi", rem_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
   add_common(rem, common);
 
+  // segment
+  auto* seg = app.add_subcommand("segment", "ground / plane / building segmentation of a remeshed mesh");
+  owt::SegmentParams segment_params;
+  std::string seg_input, seg_out, bare_earth, refine = "binary";
+  seg->add_option("mesh", seg_input, "remeshed mesh (.ply, .obj, .glb)")->required();
+  seg->add_option("-o,--output", seg_out, "output segmented .ply")->required();
+  auto add_segment_flags = [&](CLI::App* cmd) {
+    cmd->add_option("--bare-earth", bare_earth, "bare-earth mesh (.obj/.ply) or float GeoTIFF DEM (default: estimated)");
+    cmd->add_option("--refine", refine, "plane boundary refinement: binary | alpha | none")
+        ->check(CLI::IsMember({"binary", "alpha", "alpha_expansion", "none"}));
+  };
+  add_segment_flags(seg);
+  add_common(seg, common);
+
+  // texture
+  auto* tex = app.add_subcommand("texture", "charts, LSCM atlas and bake from the source textures");
+  owt::TextureParams texture_params;
+  std::string tex_input, tex_source, tex_out;
+  tex->add_option("mesh", tex_input, "mesh to texture (e.g. remeshed.ply)")->required();
+  tex->add_option("--source", tex_source, "the textured source: production folder or mesh file")->required();
+  tex->add_option("-o,--output", tex_out, "output folder (textured.obj/.mtl/_atlas*.png, textured.glb)")->required();
+  auto add_texture_flags = [&](CLI::App* cmd) {
+    cmd->add_option("--texel", texture_params.texel_size, "texel size in metres (default 0.02)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--page-size", texture_params.page_size, "atlas page size in texels (default 4096)")
+        ->check(CLI::Range(64, 16384));
+  };
+  add_texture_flags(tex);
+  add_common(tex, common);
+
   // run
   auto* run = app.add_subcommand("run", "every stage, in order");
   std::string run_input, run_out, run_aoi;
@@ -122,6 +152,8 @@ int main(int argc, char** argv) {
   run->add_option("-o,--output", run_out, "output folder")->required();
   run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
   add_remesh_flags(run);
+  add_segment_flags(run);
+  add_texture_flags(run);
   add_common(run, common);
 
   try {
@@ -190,6 +222,30 @@ int main(int argc, char** argv) {
       owt::log_info("remesh: wrote " + rem_out);
       return 0;
     }
+    segment_params.threads = common.threads;
+    segment_params.refine = owt::parse_refine_method(refine);
+    texture_params.threads = common.threads;
+    if (*seg) {
+      owt::RunReport report;
+      owt::Ingested in = owt::ingest_stage(seg_input, owt::IngestParams{}, report);
+      owt::Segmentation s = owt::segment_stage(in.soup, bare_earth, segment_params, report);
+      owt::write_segmented_ply(seg_out, in.soup, s);
+      owt::log_info("segment: wrote " + seg_out);
+      return 0;
+    }
+    if (*tex) {
+      owt::RunReport report;
+      owt::Ingested mesh = owt::ingest_stage(tex_input, owt::IngestParams{}, report);
+      owt::IngestParams sp;
+      sp.threads = common.threads;
+      owt::Ingested source = owt::ingest_stage(tex_source, sp, report);
+      owt::TexturedMesh tm = owt::texture_stage(mesh.soup, source.soup, texture_params, nullptr, report);
+      owt::OutputDir out(tex_out);
+      owt::write_textured_mesh(tm, out.staging_dir(), "textured");
+      out.commit();
+      owt::log_info("texture: wrote " + tex_out + "/textured.obj and textured.glb");
+      return 0;
+    }
     if (*run) {
       owt::RunReport report;
       report.command = "run";
@@ -198,7 +254,11 @@ int main(int argc, char** argv) {
                            {"threads", common.threads},
                            {"voxel", remesh_params.voxel_size},
                            {"sign", sign_method},
-                           {"keep_components_above", remesh_params.keep_components_above}};
+                           {"keep_components_above", remesh_params.keep_components_above},
+                           {"bare_earth", bare_earth},
+                           {"refine", refine},
+                           {"texel", texture_params.texel_size},
+                           {"page_size", texture_params.page_size}};
       owt::IngestParams ip;
       ip.aoi = parse_aoi(run_aoi);
       ip.threads = common.threads;
@@ -211,20 +271,33 @@ int main(int argc, char** argv) {
         t.report().counts.erase("warnings");
         report.stages.push_back(t.finish());
       }
-      owt::SurfaceMesh mesh = owt::remesh_stage(in.soup, remesh_params, report);
-      // Outputs are staged and moved into place only when every stage succeeded.
+      const owt::TriangleSoup remeshed = owt::soup_from_mesh(owt::remesh_stage(in.soup, remesh_params, report));
+      const owt::Segmentation segmentation = owt::segment_stage(remeshed, bare_earth, segment_params, report);
+      owt::TexturedMesh textured =
+          owt::texture_stage(remeshed, in.soup, texture_params, &segmentation.segment, report);
+      // Outputs are staged inside the output folder and moved into place only when every stage
+      // succeeded.
       owt::OutputDir out(run_out);
-      owt::write_ply(out.path("remeshed.ply"), owt::soup_from_mesh(mesh));
+      owt::write_ply(out.path("remeshed.ply"), remeshed);
+      owt::write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation);
+      nlohmann::json extras = nlohmann::json::object();
       if (in.georef.known()) {
         owt::Geodetic g = owt::local_to_geodetic(in.georef, {0, 0, 0});
-        report.extra["georeference"] = {{"srs", in.georef.srs},
-                                        {"srs_origin", {in.georef.origin.x, in.georef.origin.y, in.georef.origin.z}},
-                                        {"origin_lat_lon_height", {g.lat_deg, g.lon_deg, g.height_m}}};
+        extras = {{"srs", in.georef.srs},
+                  {"srs_origin", {in.georef.origin.x, in.georef.origin.y, in.georef.origin.z}},
+                  {"origin_lat_lon_height", {g.lat_deg, g.lon_deg, g.height_m}}};
+        report.extra["georeference"] = extras;
       }
-      report.extra["not_yet_implemented"] = {"segment", "texture", "lod"};
+      owt::write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump());
+      owt::PlaneAtlasParams pap;
+      pap.texel_size = texture_params.texel_size;
+      pap.threads = common.threads;
+      owt::plane_atlas_stage(remeshed, segmentation, in.soup, pap,
+                             [&](const std::string& rel) { return out.path(rel); }, report);
+      report.extra["not_yet_implemented"] = {"low-poly building models (buildings/<id>/model.*, buildings.city.json)"};
       write_json_file(out.path("report.json"), report.to_json());
       out.commit();
-      owt::log_info("run: wrote " + run_out + "/remeshed.ply and report.json");
+      owt::log_info("run: wrote " + run_out + " (remeshed.ply, segmented.ply, textured.obj/.glb, buildings/*/planes.*, report.json)");
       return 0;
     }
   } catch (const owt::InputError& e) {

@@ -4,10 +4,13 @@
 #include <owt/io.hpp>
 #include <owt/mesh.hpp>
 #include <owt/remesh.hpp>
+#include <owt/segment.hpp>
+#include <owt/texture.hpp>
 #include <owt/report.hpp>
 
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <string>
 
 namespace owt {
@@ -22,6 +25,21 @@ Ingested ingest_stage(const std::string& input, const IngestParams& params, RunR
 
 /// Remesh as a reported stage ("remesh"): the counts of RemeshResult, warnings, timing.
 SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, RunReport& report);
+
+/// Segmentation as a reported stage ("segment"); `bare_earth_path` empty = estimated.
+Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_earth_path, const SegmentParams& params,
+                           RunReport& report);
+
+/// Retexturing as a reported stage ("texture"): atlas + bake of `mesh` from `source`.
+TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source, const TextureParams& params,
+                           const std::vector<int32_t>* face_segment, RunReport& report);
+
+/// The artist plane atlas of every building as a reported stage ("plane_atlas"): writes
+/// `<dir>/buildings/<id>/planes.png` and `planes.json` through `out` (path mapper of an
+/// OutputDir). Returns the number of atlases written.
+std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
+                              const PlaneAtlasParams& params, const std::function<std::string(const std::string&)>& out,
+                              RunReport& report);
 
 /// Parses a memory size: bytes, or a number with K/M/G/T suffix (powers of 1024), e.g. "12G".
 /// Throws UsageError.

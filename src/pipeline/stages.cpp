@@ -2,11 +2,13 @@
 // timings into the run report.
 #include <owt/error.hpp>
 #include <owt/log.hpp>
+#include <owt/image.hpp>
 #include <owt/pipeline.hpp>
 
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
 
 namespace owt {
 
@@ -37,6 +39,70 @@ SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, R
   log_info("remesh: " + std::to_string(r.faces) + " faces, " + std::to_string(r.components_dropped) +
            " components (" + std::to_string(r.faces_dropped) + " faces) dropped as floaters/sinkers");
   return std::move(r.mesh);
+}
+
+Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_earth_path, const SegmentParams& params,
+                           RunReport& report) {
+  StageTimer timer("segment");
+  std::unique_ptr<BareEarth> given;
+  if (!bare_earth_path.empty()) given = std::make_unique<BareEarth>(read_bare_earth(bare_earth_path, params.bare_earth));
+  Segmentation s = segment_mesh(mesh, given.get(), params);
+  for (const std::string& w : s.warnings) log_warning(w);
+  timer.report().counts = segmentation_counts(s);
+  timer.report().counts["bare_earth"] = bare_earth_path.empty() ? std::string("estimated") : bare_earth_path;
+  timer.report().warnings = s.warnings;
+  report.stages.push_back(timer.finish());
+  log_info("segment: " + std::to_string(s.buildings) + " buildings, " + std::to_string(s.walls) + " walls, " +
+           std::to_string(s.roofs) + " roofs");
+  return s;
+}
+
+TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source, const TextureParams& params,
+                           const std::vector<int32_t>* face_segment, RunReport& report) {
+  StageTimer timer("texture");
+  TexturedMesh tm = retexture(mesh, source, params, face_segment);
+  timer.report().counts = {{"texel_size", params.texel_size},
+                           {"charts", tm.charts},
+                           {"charts_split", tm.charts_split},
+                           {"pages", tm.pages.size()},
+                           {"atlas_fill", tm.atlas_fill},
+                           {"texels_baked", tm.bake.texels},
+                           {"coverage", tm.bake.coverage()},
+                           {"texels_dilated", tm.bake.texels_dilated},
+                           {"seconds_charts", tm.seconds_charts},
+                           {"seconds_parameterization", tm.seconds_param},
+                           {"seconds_packing", tm.seconds_pack},
+                           {"seconds_bake", tm.bake.seconds}};
+  report.stages.push_back(timer.finish());
+  return tm;
+}
+
+std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
+                              const PlaneAtlasParams& params, const std::function<std::string(const std::string&)>& out,
+                              RunReport& report) {
+  StageTimer timer("plane_atlas");
+  std::vector<std::vector<uint32_t>> faces_of(seg.buildings);
+  for (std::size_t f = 0; f < seg.building.size(); ++f)
+    if (seg.building[f] >= 0 && std::size_t(seg.building[f]) < faces_of.size())
+      faces_of[std::size_t(seg.building[f])].push_back(uint32_t(f));
+  const std::vector<Image> textures = load_textures(source);
+  std::size_t written = 0, planes = 0;
+  for (std::size_t b = 0; b < faces_of.size(); ++b) {
+    std::vector<AtlasPlane> major = major_planes(mesh, seg.label, seg.segment, &faces_of[b], params);
+    if (major.empty()) {
+      timer.report().warnings.push_back("building " + std::to_string(b) + ": no major plane for the artist atlas");
+      continue;
+    }
+    PlaneAtlas atlas = render_plane_atlas(mesh, seg.label, major, source, textures, params);
+    const std::string dir = "buildings/" + std::to_string(b) + "/";
+    write_plane_atlas(atlas, out(dir + "planes.png"), out(dir + "planes.json"));
+    planes += atlas.planes.size();
+    ++written;
+  }
+  for (const std::string& w : timer.report().warnings) log_warning(w);
+  timer.report().counts = {{"buildings", faces_of.size()}, {"atlases", written}, {"planes", planes}};
+  report.stages.push_back(timer.finish());
+  return written;
 }
 
 double parse_memory_size(const std::string& text) {

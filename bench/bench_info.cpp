@@ -9,6 +9,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "../tests/scenes.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -16,46 +18,10 @@
 
 namespace {
 
-uint64_t splitmix(uint64_t& x) {
-  uint64_t z = (x += 0x9e3779b97f4a7c15ULL);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-double uniform(uint64_t& x) { return (splitmix(x) >> 11) * (1.0 / 9007199254740992.0); }
-
+/// 5 cm cells: a 35 m x 35 m inset.
 owt::TriangleSoup tiled_terrain(int cells, int tiles, int overlap, uint64_t seed) {
-  owt::TriangleSoup s;
-  const int per = cells / tiles;
-  for (int ty = 0; ty < tiles; ++ty)
-    for (int tx = 0; tx < tiles; ++tx) {
-      const int i0 = std::max(0, tx * per - overlap), i1 = std::min(cells, (tx + 1) * per + overlap);
-      const int j0 = std::max(0, ty * per - overlap), j1 = std::min(cells, (ty + 1) * per + overlap);
-      uint64_t rng = seed * 1000003ULL + static_cast<uint64_t>(ty * tiles + tx);
-      const uint32_t base = static_cast<uint32_t>(s.positions.size());
-      const int w = i1 - i0 + 1;
-      const double h = 0.05;  // 5 cm cells: a 35 m x 35 m inset
-      for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1; ++i) {
-          const double x = h * (i + 0.3 * (uniform(rng) - 0.5)), y = h * (j + 0.3 * (uniform(rng) - 0.5));
-          const double z = 2.0 * std::sin(0.3 * x) * std::cos(0.2 * y) + 0.01 * (uniform(rng) - 0.5);
-          s.positions.push_back({x, y, z});
-        }
-      const int pattern = (ty * tiles + tx) % 3;
-      for (int j = j0; j < j1; ++j)
-        for (int i = i0; i < i1; ++i) {
-          const uint32_t a = base + (j - j0) * w + (i - i0), b = a + 1, c = a + w + 1, d = a + w;
-          const bool diag = pattern == 0 ? true : pattern == 1 ? false : (splitmix(rng) & 1);
-          if (diag) {
-            s.triangles.push_back({a, b, c});
-            s.triangles.push_back({a, c, d});
-          } else {
-            s.triangles.push_back({a, b, d});
-            s.triangles.push_back({b, c, d});
-          }
-        }
-    }
-  return s;
+  return owt_test::tiled_terrain(cells, tiles, overlap, seed, 0.05, 0.3, 0.01,
+                                 [](double x, double y) { return 2.0 * std::sin(0.3 * x) * std::cos(0.2 * y); });
 }
 
 const owt::TriangleSoup& soup() {

@@ -4,6 +4,7 @@
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include "diagnose/internal.hpp"
+#include "scenes.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -74,48 +75,14 @@ TriangleSoup cube(double side) {
   return s;
 }
 
-uint64_t splitmix(uint64_t& x) {
-  uint64_t z = (x += 0x9e3779b97f4a7c15ULL);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-double uniform(uint64_t& x) { return (splitmix(x) >> 11) * (1.0 / 9007199254740992.0); }
+using owt_test::splitmix;
+using owt_test::uniform;
 
-/// Noisy terrain of `cells` x `cells` unit cells cut into tiles x tiles tiles that overlap by
-/// `overlap` cells; each tile has its own (unwelded) vertices with independent noise and its own
-/// diagonal pattern, like independently reconstructed photogrammetry tiles.
+/// Noisy terrain of `cells` x `cells` unit cells cut into tiles x tiles overlapping tiles
+/// (tests/scenes.hpp).
 TriangleSoup tiled_terrain(int cells, int tiles, int overlap, uint64_t seed) {
-  TriangleSoup s;
-  const int per = cells / tiles;
-  for (int ty = 0; ty < tiles; ++ty)
-    for (int tx = 0; tx < tiles; ++tx) {
-      const int i0 = std::max(0, tx * per - overlap), i1 = std::min(cells, (tx + 1) * per + overlap);
-      const int j0 = std::max(0, ty * per - overlap), j1 = std::min(cells, (ty + 1) * per + overlap);
-      uint64_t rng = seed * 1000003ULL + static_cast<uint64_t>(ty * tiles + tx);
-      const uint32_t base = static_cast<uint32_t>(s.positions.size());
-      const int w = i1 - i0 + 1;
-      for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1; ++i) {
-          const double x = i + 0.2 * (uniform(rng) - 0.5), y = j + 0.2 * (uniform(rng) - 0.5);
-          const double z = 3 * std::sin(0.05 * x) * std::cos(0.07 * y) + 0.05 * (uniform(rng) - 0.5);
-          add_v(s, x, y, z);
-        }
-      const int pattern = (ty * tiles + tx) % 3;
-      for (int j = j0; j < j1; ++j)
-        for (int i = i0; i < i1; ++i) {
-          const uint32_t a = base + (j - j0) * w + (i - i0), b = a + 1, c = a + w + 1, d = a + w;
-          const bool diag = pattern == 0 ? true : pattern == 1 ? false : (splitmix(rng) & 1);
-          if (diag) {
-            add_f(s, a, b, c);
-            add_f(s, a, c, d);
-          } else {
-            add_f(s, a, b, d);
-            add_f(s, b, c, d);
-          }
-        }
-    }
-  return s;
+  return owt_test::tiled_terrain(cells, tiles, overlap, seed, 1.0, 0.2, 0.05,
+                                 [](double x, double y) { return 3 * std::sin(0.05 * x) * std::cos(0.07 * y); });
 }
 
 owt::InspectParams single() {

@@ -106,3 +106,33 @@ TEST(Cli, FailedRunWritesNothing) {
   for (auto& e : fs::directory_iterator(d.path)) entries += e.path().filename() != "broken.obj";
   EXPECT_EQ(entries, 0u) << "a failed run left files beside its output folder";
 }
+
+// `owtbuild info --json` against scripts/independent_info.py (numpy, written separately) on the
+// bundled sample, the independently generated inset 42 and the real Helsinki crop.
+TEST(Cli, InfoAgreesWithIndependentCounter) {
+  const std::string python = "/usr/bin/python3";
+  ASSERT_EQ(std::system((python + " -c 'import numpy' 2>/dev/null").c_str()), 0)
+      << "python3-numpy is missing (scripts/install-deps.sh installs it)";
+  const std::string script = std::string(OWT_DATA_DIR) + "/../scripts/independent_info.py";
+  std::vector<std::string> inputs = {std::string(OWT_DATA_DIR) + "/samples/tiny-1/production"};
+  for (const char* rel : {"/synthetic-inset-42/production", "/helsinki-sum-cc/tiny_test_c.ply"})
+    if (fs::exists(std::string(OWT_SHARED_DATA_DIR) + rel)) inputs.push_back(std::string(OWT_SHARED_DATA_DIR) + rel);
+  for (const std::string& in : inputs) {
+    Result ours = owtbuild("info --json --no-self-intersections " + in);
+    ASSERT_EQ(ours.code, 0) << ours.err;
+    nlohmann::json a = nlohmann::json::parse(ours.out);
+    FILE* p = popen((python + " " + script + " " + in).c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string text;
+    char buf[4096];
+    std::size_t k;
+    while ((k = fread(buf, 1, sizeof buf, p)) > 0) text.append(buf, k);
+    ASSERT_EQ(pclose(p), 0) << in;
+    nlohmann::json b = nlohmann::json::parse(text);
+    for (const char* key : {"vertices", "faces", "boundary_edges", "nonmanifold_edges", "inconsistent_edges",
+                            "degenerate_faces", "duplicate_faces", "components", "largest_component_faces",
+                            "unreferenced_vertices"})
+      EXPECT_EQ(a[key], b[key]) << in << ": " << key;
+    EXPECT_NEAR(a["area_m2"].get<double>(), b["area_m2"].get<double>(), 1e-6 * b["area_m2"].get<double>()) << in;
+  }
+}

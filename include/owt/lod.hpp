@@ -1,0 +1,82 @@
+#pragma once
+/// Low-poly building models (issue 6, first part): from a segmented surface, one closed planar
+/// solid per building by stitching its segments' boundaries into polygons whose corners lie
+/// where their planes meet; validation, and a footprint-prism fallback. See docs/lod.md.
+#include <owt/georef.hpp>
+#include <owt/segment.hpp>
+#include <owt/soup.hpp>
+
+#include <string>
+#include <vector>
+
+namespace owt {
+
+struct LodParams {
+  /// Non-ground faces without a segment (rounded corners, unplanar strips) next to a building
+  /// join the adjacent segment whose plane is nearest, up to this many rings of faces ...
+  int fill_rings = 30;
+  /// ... and only when their centroid is within this distance (m) of that plane.
+  double fill_max_distance = 1.0;
+  /// Adjacent segments of one building whose normals differ by less than this (degrees, 0 = off)
+  /// and whose area centroids lie within `coplanar_distance` (m) of the other's plane are one
+  /// region with a refitted plane.
+  double coplanar_angle_deg = 10.0;
+  double coplanar_distance = 0.3;
+  /// Boundary runs (consecutive edges against the same neighbour region) shorter than this (m)
+  /// are noise and join their neighbours; > 0.
+  double min_run_length = 0.3;
+  /// Mesh boundary edges (holes, cracks) lower than this (m) above the ground seam height count
+  /// as ground seam; higher ones are gaps that join their neighbouring runs.
+  double ground_gap_height = 0.5;
+  /// Corners closer than this (m) are one corner (where four or more planes meet); its position
+  /// is then the least-squares point of all their planes.
+  double corner_merge_distance = 0.25;
+  /// A corner solved from its planes may move at most this far (m) from where the mesh has it.
+  double max_corner_shift = 2.0;
+  /// Every model polygon must be planar within this (m).
+  double planarity_tolerance = 0.01;
+  /// Weight of the pull towards the mesh position in the corner least squares (keeps
+  /// near-parallel plane triples bounded); dimensionless, >= 0.
+  double corner_regularization = 1e-6;
+  /// Fallback footprint: hull corners closer than this (m) to the chord of their neighbours are
+  /// dropped (a slightly smaller footprint with far fewer walls).
+  double footprint_simplify = 0.2;
+  /// Allow the footprint-prism fallback for buildings whose stitched model fails validation.
+  bool fallback = true;
+  /// Check self-intersections (exact; the most expensive validation step).
+  bool check_self_intersections = true;
+};
+
+struct BuildingModel {
+  int id = -1;                 ///< building instance id of the Segmentation
+  std::string status;          ///< "ok", "fallback" or "failed"
+  std::string reason;          ///< why the stitched model was rejected / why nothing was built
+  std::vector<std::vector<Vec3>> polygons;  ///< planar, outward (counter-clockwise seen from outside)
+  std::vector<std::string> polygon_types;   ///< "RoofSurface", "WallSurface", "GroundSurface"
+  TriangleSoup solid;          ///< triangulated polygons, shared corners (closed 2-manifold)
+  double volume = 0;           ///< m³
+};
+
+/// Checks a model (closed, 2-manifold, no self-intersections, planar polygons, positive volume)
+/// and returns an empty string when it is valid, otherwise the first problem found.
+std::string validate_model(const BuildingModel& model, const LodParams& params = {});
+
+/// One model per building instance of `seg` (id order). A building whose stitched model fails
+/// gets a footprint prism (status "fallback" with the reason) or status "failed"; one failing
+/// building never stops the others. Throws UsageError for bad params or a segmentation whose
+/// per-face arrays do not match the soup.
+std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmentation& seg,
+                                        const LodParams& params = {});
+
+/// The footprint prism of a set of points: convex hull of their XY (corners closer than
+/// `simplify` metres to the chord of their neighbours dropped) from z0 to z1 (> z0).
+/// Status "fallback"; empty polygons when the hull is degenerate.
+BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double z1, double simplify = 0.2);
+
+/// Writes CityJSON 2.0: one Building per model with polygons (status ok or fallback), geometry
+/// LoD 2.2 Solid with semantic surfaces; `transform` scale 0.001 and translate = georef origin +
+/// the minimum corner of all models; metadata.referenceSystem from epsg_code(georef) when the
+/// georef is known. Written atomically.
+void write_cityjson(const std::string& path, const std::vector<BuildingModel>& models, const Georef& georef);
+
+}  // namespace owt

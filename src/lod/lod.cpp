@@ -1,0 +1,709 @@
+/// Low-poly building models (issue 6, first part): per building, the boundaries of its planar
+/// segments (and its outline against the ground) are chained into cycles, reduced to the corners
+/// where three or more regions meet, the corners placed where their planes intersect (least
+/// squares), the polygons triangulated into a closed solid and validated; a building whose solid
+/// fails gets a footprint prism. See docs/lod.md.
+#include <owt/diagnose.hpp>
+#include <owt/error.hpp>
+#include <owt/lod.hpp>
+#include <owt/mesh.hpp>
+#include <owt/polygon.hpp>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <sstream>
+#include <unordered_map>
+
+namespace owt {
+namespace {
+
+constexpr int kGround = -1;  // region id of everything outside the building (ground, other, mesh border)
+constexpr int kNone = -2;    // no neighbour: a mesh boundary edge away from the ground
+
+struct DEdge {
+  uint32_t u, v;
+  int label;  // region on the other side (segment cycles) or on this side (outline); kNone = gap
+  bool gap;   // a mesh boundary edge
+};
+
+struct Run {
+  int label;
+  double length;
+  Vec3 start;  // mesh position of the corner where this run begins
+};
+
+uint64_t edge_key(uint32_t u, uint32_t v) { return (uint64_t(u) << 32) | uint64_t(v); }
+
+/// Chains directed edges into closed cycles (edge indices in order). Edges left on open chains
+/// are reported through `open`.
+std::vector<std::vector<std::size_t>> chain_cycles(const std::vector<DEdge>& edges, bool* open) {
+  std::unordered_map<uint32_t, std::vector<std::size_t>> out;
+  out.reserve(edges.size());
+  for (std::size_t i = 0; i < edges.size(); ++i) out[edges[i].u].push_back(i);
+  std::vector<char> used(edges.size(), 0);
+  std::vector<std::vector<std::size_t>> cycles;
+  *open = false;
+  for (std::size_t s = 0; s < edges.size(); ++s) {
+    if (used[s]) continue;
+    std::vector<std::size_t> cyc;
+    std::size_t e = s;
+    bool closed = false;
+    while (true) {
+      used[e] = 1;
+      cyc.push_back(e);
+      const uint32_t v = edges[e].v;
+      if (v == edges[s].u) { closed = true; break; }
+      std::size_t next = edges.size();
+      auto it = out.find(v);
+      if (it != out.end())
+        for (std::size_t c : it->second)
+          if (!used[c]) { next = c; break; }
+      if (next == edges.size()) break;
+      e = next;
+    }
+    if (closed) cycles.push_back(std::move(cyc));
+    else *open = true;
+  }
+  return cycles;
+}
+
+/// Runs of equal labels along a cycle; runs shorter than `min_run` are removed (shortest first)
+/// and equal neighbours merged.
+std::vector<Run> reduce_runs(const std::vector<DEdge>& edges, const std::vector<std::size_t>& cyc,
+                             const std::vector<Vec3>& pos, double min_run) {
+  std::vector<Run> runs;
+  for (std::size_t e : cyc) {
+    const DEdge& d = edges[e];
+    if (d.label == kNone) continue;  // gaps join their neighbours
+    const double l = norm(pos[d.v] - pos[d.u]);
+    if (!runs.empty() && runs.back().label == d.label) runs.back().length += l;
+    else runs.push_back({d.label, l, pos[d.u]});
+  }
+  if (runs.size() > 1 && runs.front().label == runs.back().label) {
+    runs.front().length += runs.back().length;
+    runs.front().start = runs.back().start;
+    runs.pop_back();
+  }
+  while (runs.size() > 1) {
+    std::size_t best = 0;
+    for (std::size_t i = 1; i < runs.size(); ++i)
+      if (runs[i].length < runs[best].length) best = i;
+    if (runs[best].length >= min_run) break;
+    const std::size_t n = runs.size();
+    const std::size_t prev = (best + n - 1) % n, next = (best + 1) % n;
+    if (n == 2) { runs.erase(runs.begin() + best); break; }
+    if (runs[prev].label == runs[next].label) {
+      runs[prev].length += runs[best].length + runs[next].length;
+      // remove best and next (keeping indices valid: erase the larger index first)
+      std::size_t a = std::max(best, next), b = std::min(best, next);
+      runs.erase(runs.begin() + a);
+      runs.erase(runs.begin() + b);
+    } else {
+      runs[prev].length += 0.5 * runs[best].length;
+      runs[next].length += 0.5 * runs[best].length;
+      runs[next].start = 0.5 * (runs[best].start + runs[next].start);
+      runs.erase(runs.begin() + best);
+    }
+  }
+  return runs;
+}
+
+struct PlaneEq {
+  Vec3 n;
+  double d;
+};
+
+/// Least-squares point of planes, pulled towards p0 with weight `reg` (per plane).
+Vec3 solve_corner(const std::vector<PlaneEq>& planes, const Vec3& p0, double reg) {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  // Work relative to p0 so that large coordinates keep precision.
+  for (const PlaneEq& p : planes) {
+    Eigen::Vector3d n(p.n.x, p.n.y, p.n.z);
+    const double r = p.d + dot(p.n, p0);  // residual at p0
+    A += n * n.transpose();
+    b -= n * r;
+  }
+  const double lambda = std::max(reg, 1e-12) * double(planes.size());
+  A += lambda * Eigen::Matrix3d::Identity();
+  Eigen::Vector3d x = A.ldlt().solve(b);
+  return p0 + Vec3{x.x(), x.y(), x.z()};
+}
+
+double signed_volume(const TriangleSoup& s) {
+  double v = 0;
+  for (const Tri& t : s.triangles) {
+    const Vec3 &a = s.positions[t[0]], &b = s.positions[t[1]], &c = s.positions[t[2]];
+    v += dot(a, cross(b, c));
+  }
+  return v / 6.0;
+}
+
+/// Fills polygons / solid / volume of `m` from corner positions and index polygons; flips the
+/// whole model when it is oriented inward. Returns an error text (empty when triangulated).
+std::string assemble(BuildingModel& m, const std::vector<Vec3>& corners,
+                     const std::vector<std::vector<int>>& polys, const std::vector<std::string>& types) {
+  m.polygons.clear();
+  m.polygon_types.clear();
+  m.solid = TriangleSoup{};
+  // Relative coordinates for the volume: subtract the first corner.
+  std::vector<int> remap(corners.size(), -1);
+  for (std::size_t i = 0; i < polys.size(); ++i) {
+    std::vector<Vec3> poly;
+    for (int c : polys[i]) poly.push_back(corners[c]);
+    auto tris = triangulate_polygon_indices(poly);
+    if (tris.size() + 2 != poly.size()) {
+      std::ostringstream os;
+      os << types[i] << " polygon " << i << " (" << poly.size() << " corners) does not triangulate";
+      return os.str();
+    }
+    for (int c : polys[i])
+      if (remap[c] < 0) {
+        remap[c] = int(m.solid.positions.size());
+        m.solid.positions.push_back(corners[c]);
+      }
+    for (const auto& t : tris)
+      m.solid.triangles.push_back(
+          {uint32_t(remap[polys[i][t[0]]]), uint32_t(remap[polys[i][t[1]]]), uint32_t(remap[polys[i][t[2]]])});
+    m.polygons.push_back(std::move(poly));
+    m.polygon_types.push_back(types[i]);
+  }
+  m.volume = 0;
+  if (m.solid.positions.empty()) return "no polygons";
+  TriangleSoup rel = m.solid;
+  const Vec3 o = rel.positions[0];
+  for (Vec3& p : rel.positions) p -= o;
+  m.volume = signed_volume(rel);
+  if (m.volume < 0) {
+    m.volume = -m.volume;
+    for (auto& p : m.polygons) std::reverse(p.begin(), p.end());
+    for (Tri& t : m.solid.triangles) std::swap(t[1], t[2]);
+  }
+  return {};
+}
+
+struct UnionFind {
+  std::vector<int> p;
+  explicit UnionFind(std::size_t n) : p(n) { std::iota(p.begin(), p.end(), 0); }
+  int find(int x) { while (p[x] != x) x = p[x] = p[p[x]]; return x; }
+  void unite(int a, int b) { a = find(a); b = find(b); if (a != b) p[std::max(a, b)] = std::min(a, b); }
+};
+
+/// The stitched model of one building. Returns an empty reason on success.
+std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, const std::vector<Plane>& planes,
+                            const std::vector<int32_t>& fbuild,
+                            const std::vector<int32_t>& fseg, int b, const std::vector<uint32_t>& faces,
+                            const std::unordered_map<uint64_t, uint32_t>& dmap, const LodParams& prm,
+                            BuildingModel& m, double* ground_z) {
+  const auto region = [&](uint32_t f) -> int {
+    if (fbuild[f] != b) return kGround;
+    const int s = fseg[f];
+    return (s >= 0 && std::size_t(s) < planes.size()) ? s : kGround;
+  };
+  const auto& pos = soup.positions;
+  // Ground height: median z of the building's edges against ground faces (or against anything
+  // outside the building when none).
+  std::vector<double> zs, zs_ground;
+  for (uint32_t f : faces) {
+    const int r = region(f);
+    if (r == kGround) continue;
+    const Tri& t = soup.triangles[f];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t u = t[k], v = t[(k + 1) % 3];
+      auto it = dmap.find(edge_key(v, u));
+      if (it == dmap.end()) continue;
+      if (region(it->second) != kGround) continue;
+      (seg.label[it->second] == 0 ? zs_ground : zs).push_back(0.5 * (pos[u].z + pos[v].z));
+    }
+  }
+  if (!zs_ground.empty()) zs.swap(zs_ground);
+  if (zs.empty()) return "no outline against the ground";
+  std::nth_element(zs.begin(), zs.begin() + zs.size() / 2, zs.end());
+  *ground_z = zs[zs.size() / 2];
+
+  // Boundary edges per segment (label = neighbour region) and of the outline (label = own
+  // segment). Mesh boundary edges (holes, cracks along creases) are gaps: near the ground they
+  // count as ground seam, elsewhere they carry no neighbour and drop out of the runs.
+  std::map<int, std::vector<DEdge>> seg_edges;
+  std::vector<DEdge> outline;
+  for (uint32_t f : faces) {
+    const int r = region(f);
+    if (r == kGround) continue;
+    const Tri& t = soup.triangles[f];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t u = t[k], v = t[(k + 1) % 3];
+      auto it = dmap.find(edge_key(v, u));
+      int nr;
+      bool gap = false;
+      if (it != dmap.end()) {
+        nr = region(it->second);
+      } else {
+        gap = true;
+        nr = 0.5 * (pos[u].z + pos[v].z) - *ground_z < prm.ground_gap_height ? kGround : kNone;
+      }
+      if (nr != r) seg_edges[r].push_back({u, v, nr, gap});
+      if (nr == kGround) outline.push_back({u, v, r, gap});
+      else if (nr == kNone) outline.push_back({u, v, kNone, gap});
+    }
+  }
+  if (seg_edges.empty()) return "no planar segments";
+  if (outline.empty()) return "no outline against the ground";
+
+  // Corners keyed by their (sorted) region triple.
+  std::map<std::array<int, 3>, int> corner_id;
+  std::vector<std::array<int, 3>> corner_key;
+  std::vector<Vec3> corner_sum;
+  std::vector<int> corner_count;
+  const auto corner = [&](int a, int b2, int c, const Vec3& p) {
+    std::array<int, 3> k{a, b2, c};
+    std::sort(k.begin(), k.end());
+    auto [it, inserted] = corner_id.emplace(k, int(corner_key.size()));
+    if (inserted) {
+      corner_key.push_back(k);
+      corner_sum.push_back(p);
+      corner_count.push_back(1);
+    } else {
+      corner_sum[it->second] += p;
+      ++corner_count[it->second];
+    }
+    return it->second;
+  };
+
+  std::vector<std::vector<int>> polys;
+  std::vector<int> poly_region;
+  // The outer boundary of a region: the cycle with the largest area about `axis` (inner cycles
+  // are holes or islands; an island segment has fewer than 3 runs and drops out, a real hole
+  // leaves the model open and fails validation).
+  const auto outer_runs = [&](const std::vector<DEdge>& edges, const char* what, int id, const Vec3& axis,
+                              std::vector<Run>* runs) -> std::string {
+    bool open = false;
+    auto cycles = chain_cycles(edges, &open);
+    std::size_t best = cycles.size();
+    double best_area = 0;
+    for (std::size_t i = 0; i < cycles.size(); ++i) {
+      std::vector<Vec3> poly;
+      const Vec3 o = pos[edges[cycles[i][0]].u];
+      for (std::size_t e : cycles[i]) poly.push_back(pos[edges[e].u] - o);
+      const double area = 0.5 * dot(polygon_normal(poly), axis);
+      if (area > best_area) {
+        best_area = area;
+        best = i;
+      }
+    }
+    if (best == cycles.size())
+      return std::string(what) + " " + std::to_string(id) + " has no closed outer boundary";
+    *runs = reduce_runs(edges, cycles[best], pos, prm.min_run_length);
+    return {};
+  };
+
+  for (const auto& [s, edges] : seg_edges) {
+    std::vector<Run> runs;
+    std::string err = outer_runs(edges, "segment", s, normalized(planes[s].n), &runs);
+    if (!err.empty()) return err;
+    if (runs.size() < 3) continue;  // a sliver: its neighbours' short runs were dropped too
+    std::vector<int> poly;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const Run& prev = runs[(i + runs.size() - 1) % runs.size()];
+      poly.push_back(corner(s, prev.label, runs[i].label, runs[i].start));
+    }
+    polys.push_back(std::move(poly));
+    poly_region.push_back(s);
+  }
+  {
+    std::vector<Run> runs;
+    std::string err = outer_runs(outline, "outline of building", b, Vec3{0, 0, 1}, &runs);
+    if (!err.empty()) return err;
+    if (runs.size() < 3) return "outline has fewer than 3 wall runs";
+    std::vector<int> poly;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const Run& prev = runs[(i + runs.size() - 1) % runs.size()];
+      poly.push_back(corner(kGround, prev.label, runs[i].label, runs[i].start));
+    }
+    std::reverse(poly.begin(), poly.end());
+    polys.push_back(std::move(poly));
+    poly_region.push_back(kGround);
+  }
+
+  const auto plane_of = [&](int r) -> PlaneEq {
+    if (r == kGround) return {{0, 0, 1}, -*ground_z};
+    return {normalized(planes[r].n), planes[r].d / std::max(norm(planes[r].n), 1e-300)};
+  };
+  // Solve each corner, merge close ones, solve merged ones from all their planes.
+  const std::size_t nc = corner_key.size();
+  std::vector<Vec3> mesh_pos(nc), solved(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    mesh_pos[c] = corner_sum[c] / double(corner_count[c]);
+    std::vector<PlaneEq> pl;
+    for (int r : corner_key[c]) pl.push_back(plane_of(r));
+    solved[c] = solve_corner(pl, mesh_pos[c], prm.corner_regularization);
+  }
+  UnionFind uf(nc);
+  for (std::size_t i = 0; i < nc; ++i)
+    for (std::size_t j = i + 1; j < nc; ++j)
+      if (norm(solved[i] - solved[j]) < prm.corner_merge_distance) uf.unite(int(i), int(j));
+  std::vector<Vec3> final_pos(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    if (uf.find(int(c)) != int(c)) continue;
+    std::vector<int> regions;
+    Vec3 p0{0, 0, 0};
+    int count = 0;
+    for (std::size_t o = 0; o < nc; ++o)
+      if (uf.find(int(o)) == int(c)) {
+        regions.insert(regions.end(), corner_key[o].begin(), corner_key[o].end());
+        p0 += mesh_pos[o];
+        ++count;
+      }
+    std::sort(regions.begin(), regions.end());
+    regions.erase(std::unique(regions.begin(), regions.end()), regions.end());
+    p0 = p0 / double(count);
+    std::vector<PlaneEq> pl;
+    for (int r : regions) pl.push_back(plane_of(r));
+    final_pos[c] = count == 1 ? solved[c] : solve_corner(pl, p0, prm.corner_regularization);
+    if (!is_finite(final_pos[c]) || norm(final_pos[c] - p0) > prm.max_corner_shift) {
+      std::ostringstream os;
+      os << "corner of regions";
+      for (int r : regions) os << ' ' << r;
+      os << " moves " << norm(final_pos[c] - p0) << " m from the mesh (planes nearly parallel?)";
+      return os.str();
+    }
+  }
+  std::vector<std::vector<int>> merged;
+  std::vector<std::string> types;
+  for (std::size_t i = 0; i < polys.size(); ++i) {
+    std::vector<int> p;
+    for (int c : polys[i]) {
+      const int r = uf.find(c);
+      if (p.empty() || p.back() != r) p.push_back(r);
+    }
+    while (p.size() > 1 && p.front() == p.back()) p.pop_back();
+    if (p.size() < 3) {
+      if (poly_region[i] == kGround) return "footprint collapses to fewer than 3 corners";
+      continue;
+    }
+    merged.push_back(std::move(p));
+    const int r = poly_region[i];
+    types.push_back(r == kGround ? "GroundSurface"
+                                 : (planes[r].type == PlaneType::wall ? "WallSurface" : "RoofSurface"));
+  }
+  m.status = "ok";
+  return assemble(m, final_pos, merged, types);
+}
+
+/// 2D convex hull (Andrew's monotone chain), counter-clockwise, collinear points dropped.
+std::vector<std::array<double, 2>> convex_hull(std::vector<std::array<double, 2>> p) {
+  std::sort(p.begin(), p.end());
+  p.erase(std::unique(p.begin(), p.end()), p.end());
+  if (p.size() < 3) return {};
+  const auto crs = [](const std::array<double, 2>& o, const std::array<double, 2>& a,
+                      const std::array<double, 2>& b) {
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+  };
+  std::vector<std::array<double, 2>> h(2 * p.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && crs(h[k - 2], h[k - 1], p[i]) <= 1e-12) --k;
+    h[k++] = p[i];
+  }
+  for (std::size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && crs(h[k - 2], h[k - 1], p[i - 1]) <= 1e-12) --k;
+    h[k++] = p[i - 1];
+  }
+  h.resize(k - 1);
+  return h.size() >= 3 ? h : std::vector<std::array<double, 2>>{};
+}
+
+}  // namespace
+
+BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double z1, double simplify) {
+  BuildingModel m;
+  m.status = "fallback";
+  std::vector<std::array<double, 2>> xy;
+  xy.reserve(points.size());
+  for (const Vec3& p : points) xy.push_back({p.x, p.y});
+  auto hull = convex_hull(std::move(xy));
+  // Simplify: drop the corner that lies closest to the chord of its neighbours while that is
+  // under `simplify` (rounded building corners give many nearly collinear hull points).
+  while (hull.size() > 3) {
+    std::size_t best = 0;
+    double best_d = INFINITY;
+    for (std::size_t i = 0; i < hull.size(); ++i) {
+      const auto& a = hull[(i + hull.size() - 1) % hull.size()];
+      const auto& p = hull[i];
+      const auto& c = hull[(i + 1) % hull.size()];
+      const double ex = c[0] - a[0], ey = c[1] - a[1];
+      const double len = std::hypot(ex, ey);
+      const double d = len > 0 ? std::abs(ex * (p[1] - a[1]) - ey * (p[0] - a[0])) / len : 0;
+      if (d < best_d) {
+        best_d = d;
+        best = i;
+      }
+    }
+    if (best_d >= simplify) break;
+    hull.erase(hull.begin() + best);
+  }
+  if (hull.empty() || !(z1 > z0)) return m;
+  const int n = int(hull.size());
+  std::vector<Vec3> corners;
+  for (const auto& h : hull) corners.push_back({h[0], h[1], z0});
+  for (const auto& h : hull) corners.push_back({h[0], h[1], z1});
+  std::vector<std::vector<int>> polys;
+  std::vector<std::string> types;
+  std::vector<int> ground, roof;
+  for (int i = n - 1; i >= 0; --i) ground.push_back(i);
+  for (int i = 0; i < n; ++i) roof.push_back(n + i);
+  polys.push_back(roof);
+  types.push_back("RoofSurface");
+  for (int i = 0; i < n; ++i) {
+    const int j = (i + 1) % n;
+    polys.push_back({i, j, n + j, n + i});
+    types.push_back("WallSurface");
+  }
+  polys.push_back(ground);
+  types.push_back("GroundSurface");
+  std::string err = assemble(m, corners, polys, types);
+  if (!err.empty()) {
+    m.polygons.clear();
+    m.polygon_types.clear();
+    m.solid = TriangleSoup{};
+  }
+  return m;
+}
+
+std::string validate_model(const BuildingModel& m, const LodParams& params) {
+  if (m.polygons.empty() || m.solid.triangles.empty()) return "empty model";
+  if (m.polygons.size() != m.polygon_types.size()) return "polygon types do not match polygons";
+  const ManifoldCheck mc = check_manifold(m.solid);
+  if (mc.boundary_edges > 0) return "not closed (" + std::to_string(mc.boundary_edges) + " boundary edges)";
+  if (!mc.manifold()) {
+    std::ostringstream os;
+    os << "not a 2-manifold (" << mc.nonmanifold_edges << " non-manifold edges, " << mc.inconsistent_edges
+       << " inconsistent edges, " << mc.nonmanifold_vertices << " non-manifold vertices, "
+       << mc.degenerate_faces << " degenerate faces)";
+    return os.str();
+  }
+  if (mc.components != 1) return std::to_string(mc.components) + " components";
+  for (std::size_t i = 0; i < m.polygons.size(); ++i) {
+    const auto& poly = m.polygons[i];
+    const Vec3 n = normalized(polygon_normal(poly));
+    if (norm(n) == 0) return "polygon " + std::to_string(i) + " is degenerate";
+    Vec3 c{0, 0, 0};
+    for (const Vec3& p : poly) c += p;
+    c = c / double(poly.size());
+    double worst = 0;
+    for (const Vec3& p : poly) worst = std::max(worst, std::abs(dot(p - c, n)));
+    if (worst > params.planarity_tolerance) {
+      std::ostringstream os;
+      os << m.polygon_types[i] << " polygon " << i << " is not planar (" << worst << " m)";
+      return os.str();
+    }
+  }
+  if (!(m.volume > 0)) return "volume not positive";
+  if (params.check_self_intersections) {
+    // Relative coordinates: exact predicates are exact either way, but keep magnitudes small.
+    TriangleSoup rel = m.solid;
+    const Vec3 o = rel.positions[0];
+    for (Vec3& p : rel.positions) p -= o;
+    const std::size_t si = count_self_intersecting_pairs(rel, 1);
+    if (si > 0) return std::to_string(si) + " self-intersecting triangle pairs";
+  }
+  return {};
+}
+
+std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmentation& seg,
+                                        const LodParams& params) {
+  if (!(params.min_run_length > 0) || !(params.corner_merge_distance >= 0) || !(params.max_corner_shift > 0) ||
+      !(params.planarity_tolerance > 0) || !(params.corner_regularization >= 0) || params.fill_rings < 0 ||
+      !(params.fill_max_distance >= 0) || !(params.footprint_simplify >= 0) ||
+      !(params.coplanar_angle_deg >= 0) || !(params.coplanar_distance >= 0))
+    throw UsageError("lod: bad parameters (min_run_length, max_corner_shift, planarity_tolerance > 0; "
+                     "corner_merge_distance, corner_regularization, fill_rings, fill_max_distance, footprint_simplify, coplanar_angle_deg, coplanar_distance >= 0)");
+  const std::size_t nf = soup.num_faces();
+  if (seg.label.size() != nf || seg.segment.size() != nf || seg.building.size() != nf)
+    throw UsageError("lod: the segmentation has " + std::to_string(seg.label.size()) + " labels for " +
+                     std::to_string(nf) + " faces");
+  int nb = int(seg.buildings);
+  for (std::size_t f = 0; f < nf; ++f) nb = std::max(nb, seg.building[f] + 1);
+  // Directed edges of every non-ground face and of the ground faces touching one (the rest of
+  // the ground is outside every building anyway; a missing opposite edge is a mesh boundary).
+  std::vector<char> near_building(soup.num_vertices(), 0);
+  for (std::size_t f = 0; f < nf; ++f)
+    if (seg.label[f] != 0)
+      for (int k = 0; k < 3; ++k) near_building[soup.triangles[f][k]] = 1;
+  std::unordered_map<uint64_t, uint32_t> dmap;
+  for (std::size_t f = 0; f < nf; ++f) {
+    const Tri& t = soup.triangles[f];
+    if (seg.label[f] == 0 && !near_building[t[0]] && !near_building[t[1]] && !near_building[t[2]]) continue;
+    for (int k = 0; k < 3; ++k) dmap.emplace(edge_key(t[k], t[(k + 1) % 3]), uint32_t(f));
+  }
+  // Building and segment per face, with the unassigned non-ground faces next to a building
+  // (rounded corners, unplanar strips, small clutter) grown into the adjacent segment whose plane
+  // is nearest, ring by ring.
+  std::vector<int32_t> fbuild(nf, -1), fseg(nf, -1);
+  std::vector<uint32_t> frontier;
+  const auto valid_seg = [&](int s) { return s >= 0 && std::size_t(s) < seg.planes.size(); };
+  for (std::size_t f = 0; f < nf; ++f)
+    if (seg.building[f] >= 0 && valid_seg(seg.segment[f])) {
+      fbuild[f] = seg.building[f];
+      fseg[f] = seg.segment[f];
+      frontier.push_back(uint32_t(f));
+    }
+  const auto neighbour = [&](uint32_t f, int k) -> int64_t {
+    const Tri& t = soup.triangles[f];
+    auto it = dmap.find(edge_key(t[(k + 1) % 3], t[k]));
+    return it == dmap.end() ? -1 : int64_t(it->second);
+  };
+  for (int ring = 0; ring < params.fill_rings && !frontier.empty(); ++ring) {
+    std::vector<uint32_t> cand;
+    for (uint32_t f : frontier)
+      for (int k = 0; k < 3; ++k) {
+        const int64_t g = neighbour(f, k);
+        if (g >= 0 && fseg[g] < 0 && seg.label[g] != 0) cand.push_back(uint32_t(g));
+      }
+    std::sort(cand.begin(), cand.end());
+    cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
+    std::vector<std::pair<uint32_t, int>> assign;
+    for (uint32_t g : cand) {
+      const Vec3 c = (soup.corner(g, 0) + soup.corner(g, 1) + soup.corner(g, 2)) / 3.0;
+      int best = -1;
+      double best_d = params.fill_max_distance;
+      for (int k = 0; k < 3; ++k) {
+        const int64_t h = neighbour(g, k);
+        if (h < 0 || fseg[h] < 0) continue;
+        const Plane& pl = seg.planes[fseg[h]];
+        const double d = std::abs(dot(pl.n, c) + pl.d);
+        if (d <= best_d) { best_d = d; best = int(h); }
+      }
+      if (best >= 0) assign.push_back({g, best});
+    }
+    frontier.clear();
+    for (auto [g, h] : assign) {
+      fseg[g] = fseg[h];
+      fbuild[g] = fbuild[h];
+      frontier.push_back(g);
+    }
+  }
+  // Adjacent segments of a building whose planes agree within coplanar_angle_deg and
+  // coplanar_distance become one region with a refitted plane (a slightly bent wall split in
+  // two would otherwise give a corner between nearly parallel planes).
+  std::vector<Plane> planes = seg.planes;
+  if (params.coplanar_angle_deg > 0) {
+    const std::size_t np = planes.size();
+    std::vector<Vec3> csum(np, Vec3{0, 0, 0}), nsum(np, Vec3{0, 0, 0});
+    std::vector<double> area(np, 0.0);
+    for (std::size_t f = 0; f < nf; ++f) {
+      if (fseg[f] < 0) continue;
+      const Vec3 a = soup.corner(f, 0), b2 = soup.corner(f, 1), c = soup.corner(f, 2);
+      const Vec3 av = triangle_area_vector(a, b2, c);
+      const double ar = 0.5 * norm(av);
+      csum[fseg[f]] += ar * (a + b2 + c) / 3.0;
+      nsum[fseg[f]] += 0.5 * av;
+      area[fseg[f]] += ar;
+    }
+    const double cos_max = std::cos(params.coplanar_angle_deg * M_PI / 180.0);
+    UnionFind groups(np);
+    for (std::size_t f = 0; f < nf; ++f) {
+      if (fseg[f] < 0) continue;
+      for (int k = 0; k < 3; ++k) {
+        const int64_t g = neighbour(uint32_t(f), k);
+        if (g < 0 || fseg[g] < 0 || fseg[g] == fseg[f] || fbuild[g] != fbuild[f]) continue;
+        const int a = fseg[f], c = fseg[g];
+        if (groups.find(a) == groups.find(c) || area[a] <= 0 || area[c] <= 0) continue;
+        const Vec3 na = normalized(planes[a].n), nc = normalized(planes[c].n);
+        const Vec3 ca = csum[a] / area[a], cc = csum[c] / area[c];
+        if (dot(na, nc) >= cos_max && std::abs(dot(na, cc) + planes[a].d) < params.coplanar_distance &&
+            std::abs(dot(nc, ca) + planes[c].d) < params.coplanar_distance)
+          groups.unite(a, c);
+      }
+    }
+    std::vector<Vec3> gc(np, Vec3{0, 0, 0}), gn(np, Vec3{0, 0, 0});
+    std::vector<double> ga(np, 0.0), gbest(np, -1.0);
+    std::vector<int> merged_count(np, 0);
+    for (std::size_t i = 0; i < np; ++i) {
+      const int r = groups.find(int(i));
+      gc[r] += csum[i];
+      gn[r] += nsum[i];
+      ga[r] += area[i];
+      ++merged_count[r];
+      if (area[i] > gbest[r]) {
+        gbest[r] = area[i];
+        planes[r].type = seg.planes[i].type;
+      }
+    }
+    for (std::size_t r = 0; r < np; ++r)
+      if (merged_count[r] > 1 && ga[r] > 0 && norm(gn[r]) > 0) {
+        planes[r].n = normalized(gn[r]);
+        planes[r].d = -dot(planes[r].n, gc[r] / ga[r]);
+        planes[r].area = ga[r];
+      }
+    for (std::size_t f = 0; f < nf; ++f)
+      if (fseg[f] >= 0) fseg[f] = groups.find(fseg[f]);
+  }
+  std::vector<std::vector<uint32_t>> faces(std::size_t(std::max(nb, 0)));
+  for (std::size_t f = 0; f < nf; ++f)
+    if (fbuild[f] >= 0) faces[fbuild[f]].push_back(uint32_t(f));
+  std::vector<BuildingModel> out;
+  for (int b = 0; b < nb; ++b) {
+    BuildingModel m;
+    m.id = b;
+    double ground_z = NAN;
+    std::string reason;
+    try {
+      if (faces[b].empty()) throw std::runtime_error("no faces");
+      reason = stitch_building(soup, seg, planes, fbuild, fseg, b, faces[b], dmap, params, m, &ground_z);
+      if (reason.empty()) reason = validate_model(m, params);
+    } catch (const std::exception& e) {
+      reason = std::string("stitching failed: ") + e.what();
+    }
+    if (!reason.empty()) {
+      BuildingModel fb;
+      fb.id = b;
+      fb.status = "failed";
+      fb.reason = reason;
+      if (params.fallback && !faces[b].empty()) {
+        try {
+          std::vector<Vec3> pts;
+          double zmin = INFINITY, zmax = -INFINITY, roof_z = 0, roof_a = 0;
+          for (uint32_t f : faces[b]) {
+            for (int k = 0; k < 3; ++k) {
+              const Vec3 p = soup.corner(f, k);
+              pts.push_back(p);
+              zmin = std::min(zmin, p.z);
+              zmax = std::max(zmax, p.z);
+            }
+            const int s = fseg[f];
+            if (valid_seg(s) && planes[s].type == PlaneType::roof) {
+              const double a = triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
+              roof_z += a * (soup.corner(f, 0).z + soup.corner(f, 1).z + soup.corner(f, 2).z) / 3.0;
+              roof_a += a;
+            }
+          }
+          const double z0 = std::isfinite(ground_z) ? ground_z : zmin;
+          double z1 = roof_a > 0 ? roof_z / roof_a : zmax;
+          if (!(z1 > z0 + 0.1)) z1 = zmax;
+          BuildingModel prism = footprint_prism(pts, z0, z1, params.footprint_simplify);
+          const std::string perr = validate_model(prism, params);
+          if (perr.empty()) {
+            fb = std::move(prism);
+            fb.id = b;
+            fb.status = "fallback";
+            fb.reason = reason;
+          } else {
+            fb.reason = reason + "; footprint prism: " + perr;
+          }
+        } catch (const std::exception& e) {
+          fb.reason = reason + "; footprint prism: " + e.what();
+        }
+      }
+      m = std::move(fb);
+    }
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+}  // namespace owt

@@ -1,0 +1,581 @@
+// Tests of the low-poly building models (lod): generated scenes segmented by construction (box,
+// gable house, broken segmentation, two buildings) with known solids, validation, the
+// footprint prism and the CityJSON writer.
+#include <owt/diagnose.hpp>
+#include <owt/error.hpp>
+#include <owt/eval.hpp>
+#include <owt/io.hpp>
+#include <owt/lod.hpp>
+#include <owt/mesh.hpp>
+#include <owt/polygon.hpp>
+#include <owt/remesh.hpp>
+#include <owt/segment.hpp>
+#include <owt/synth.hpp>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <random>
+
+#include "test_support.hpp"
+
+namespace {
+
+using owt::Vec3;
+
+/// A scene built polygon by polygon, with per-face segmentation given by construction. Vertices
+/// are welded by position, so polygons sharing corners give a conforming mesh.
+struct Scene {
+  owt::TriangleSoup soup;
+  owt::Segmentation seg;
+  std::map<std::array<long long, 3>, uint32_t> weld;
+
+  uint32_t vertex(const Vec3& p) {
+    std::array<long long, 3> q{std::llround(p.x * 1e6), std::llround(p.y * 1e6), std::llround(p.z * 1e6)};
+    auto [it, inserted] = weld.emplace(q, uint32_t(soup.positions.size()));
+    if (inserted) soup.positions.push_back(p);
+    return it->second;
+  }
+  void face(uint32_t a, uint32_t b, uint32_t c, int label, int segment, int building) {
+    soup.triangles.push_back({a, b, c});
+    seg.label.push_back(label);
+    seg.segment.push_back(segment);
+    seg.building.push_back(building);
+  }
+  void polygon(const std::vector<Vec3>& poly, int label, int segment, int building) {
+    for (const auto& t : owt::triangulate_polygon_indices(poly))
+      face(vertex(poly[t[0]]), vertex(poly[t[1]]), vertex(poly[t[2]]), label, segment, building);
+  }
+  int plane(const Vec3& n, double d, owt::PlaneType type, int building) {
+    owt::Plane p;
+    p.n = n;
+    p.d = d;
+    p.type = type;
+    p.building = building;
+    seg.planes.push_back(p);
+    seg.buildings = std::max<std::size_t>(seg.buildings, std::size_t(building + 1));
+    return int(seg.planes.size()) - 1;
+  }
+  /// Splits every triangle into 4 (edge midpoints welded: the mesh stays conforming).
+  void subdivide(int levels) {
+    for (int l = 0; l < levels; ++l) {
+      std::vector<owt::Tri> tris;
+      tris.swap(soup.triangles);
+      auto label = std::move(seg.label), segment = std::move(seg.segment), building = std::move(seg.building);
+      seg.label.clear(); seg.segment.clear(); seg.building.clear();
+      for (std::size_t f = 0; f < tris.size(); ++f) {
+        const auto& t = tris[f];
+        const Vec3 a = soup.positions[t[0]], b = soup.positions[t[1]], c = soup.positions[t[2]];
+        const uint32_t ab = vertex(0.5 * (a + b)), bc = vertex(0.5 * (b + c)), ca = vertex(0.5 * (c + a));
+        face(t[0], ab, ca, label[f], segment[f], building[f]);
+        face(ab, t[1], bc, label[f], segment[f], building[f]);
+        face(ca, bc, t[2], label[f], segment[f], building[f]);
+        face(ab, bc, ca, label[f], segment[f], building[f]);
+      }
+    }
+  }
+  /// Flat ground z = 0 over [x0,x1]x[y0,y1] on the rectilinear grid through the footprint
+  /// coordinates; cells inside a footprint are left out.
+  void ground(double x0, double y0, double x1, double y1, const std::vector<std::array<double, 4>>& footprints) {
+    std::vector<double> xs{x0, x1}, ys{y0, y1};
+    for (const auto& f : footprints) {
+      xs.push_back(f[0]); xs.push_back(f[2]);
+      ys.push_back(f[1]); ys.push_back(f[3]);
+    }
+    std::sort(xs.begin(), xs.end()); xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
+    std::sort(ys.begin(), ys.end()); ys.erase(std::unique(ys.begin(), ys.end()), ys.end());
+    for (std::size_t i = 0; i + 1 < xs.size(); ++i)
+      for (std::size_t j = 0; j + 1 < ys.size(); ++j) {
+        const double cx = 0.5 * (xs[i] + xs[i + 1]), cy = 0.5 * (ys[j] + ys[j + 1]);
+        bool inside = false;
+        for (const auto& f : footprints) inside |= cx > f[0] && cx < f[2] && cy > f[1] && cy < f[3];
+        if (inside) continue;
+        polygon({{xs[i], ys[j], 0}, {xs[i + 1], ys[j], 0}, {xs[i + 1], ys[j + 1], 0}, {xs[i], ys[j + 1], 0}}, 0, -1, -1);
+      }
+  }
+  /// Four walls of the footprint [x0,x1]x[y0,y1], from z = 0 to z = h (outward).
+  void walls(double x0, double y0, double x1, double y1, double h, int b) {
+    using owt::PlaneType;
+    polygon({{x0, y0, 0}, {x1, y0, 0}, {x1, y0, h}, {x0, y0, h}}, 1, plane({0, -1, 0}, y0, PlaneType::wall, b), b);
+    polygon({{x1, y0, 0}, {x1, y1, 0}, {x1, y1, h}, {x1, y0, h}}, 1, plane({1, 0, 0}, -x1, PlaneType::wall, b), b);
+    polygon({{x1, y1, 0}, {x0, y1, 0}, {x0, y1, h}, {x1, y1, h}}, 1, plane({0, 1, 0}, -y1, PlaneType::wall, b), b);
+    polygon({{x0, y1, 0}, {x0, y0, 0}, {x0, y0, h}, {x0, y1, h}}, 1, plane({-1, 0, 0}, x0, PlaneType::wall, b), b);
+  }
+  void box(double x0, double y0, double x1, double y1, double h, int b) {
+    walls(x0, y0, x1, y1, h, b);
+    polygon({{x0, y0, h}, {x1, y0, h}, {x1, y1, h}, {x0, y1, h}}, 1, plane({0, 0, 1}, -h, owt::PlaneType::roof, b), b);
+  }
+  /// Gable house: ridge along x at the middle of y, eaves at `eave`, ridge at `ridge`.
+  void gable(double x0, double y0, double x1, double y1, double eave, double ridge, int b) {
+    using owt::PlaneType;
+    const double ym = 0.5 * (y0 + y1);
+    // long walls
+    polygon({{x0, y0, 0}, {x1, y0, 0}, {x1, y0, eave}, {x0, y0, eave}}, 1, plane({0, -1, 0}, y0, PlaneType::wall, b), b);
+    polygon({{x1, y1, 0}, {x0, y1, 0}, {x0, y1, eave}, {x1, y1, eave}}, 1, plane({0, 1, 0}, -y1, PlaneType::wall, b), b);
+    // gable walls (pentagons)
+    polygon({{x1, y0, 0}, {x1, y1, 0}, {x1, y1, eave}, {x1, ym, ridge}, {x1, y0, eave}}, 1,
+            plane({1, 0, 0}, -x1, PlaneType::wall, b), b);
+    polygon({{x0, y1, 0}, {x0, y0, 0}, {x0, y0, eave}, {x0, ym, ridge}, {x0, y1, eave}}, 1,
+            plane({-1, 0, 0}, x0, PlaneType::wall, b), b);
+    // roofs
+    const Vec3 ns = owt::normalized({0, -(ridge - eave), ym - y0});
+    const Vec3 nn = owt::normalized({0, (ridge - eave), y1 - ym});
+    polygon({{x0, y0, eave}, {x1, y0, eave}, {x1, ym, ridge}, {x0, ym, ridge}}, 1,
+            plane(ns, -owt::dot(ns, Vec3{x0, y0, eave}), PlaneType::roof, b), b);
+    polygon({{x1, y1, eave}, {x0, y1, eave}, {x0, ym, ridge}, {x1, ym, ridge}}, 1,
+            plane(nn, -owt::dot(nn, Vec3{x0, y1, eave}), PlaneType::roof, b), b);
+  }
+};
+
+double nearest(const Vec3& p, const std::vector<Vec3>& pts) {
+  double best = INFINITY;
+  for (const Vec3& q : pts) best = std::min(best, owt::norm(p - q));
+  return best;
+}
+
+std::vector<Vec3> box_corners(double x0, double y0, double x1, double y1, double z0, double z1) {
+  return {{x0, y0, z0}, {x1, y0, z0}, {x1, y1, z0}, {x0, y1, z0},
+          {x0, y0, z1}, {x1, y0, z1}, {x1, y1, z1}, {x0, y1, z1}};
+}
+
+/// Independent checks of a model: closed 2-manifold, no self-intersection, positive volume.
+void expect_valid_solid(const owt::BuildingModel& m) {
+  const owt::ManifoldCheck mc = owt::check_manifold(m.solid);
+  EXPECT_EQ(mc.boundary_edges, 0u) << m.reason;
+  EXPECT_TRUE(mc.manifold()) << m.reason;
+  EXPECT_EQ(mc.components, 1u);
+  EXPECT_EQ(owt::count_self_intersecting_pairs(m.solid, 1), 0u);
+  EXPECT_GT(m.volume, 0);
+  EXPECT_EQ(m.polygons.size(), m.polygon_types.size());
+  EXPECT_EQ(owt::validate_model(m), "");
+}
+
+std::size_t count_type(const owt::BuildingModel& m, const std::string& t) {
+  return std::size_t(std::count(m.polygon_types.begin(), m.polygon_types.end(), t));
+}
+
+}  // namespace
+
+TEST(Lod, BoxOnFlatGround) {
+  Scene s;
+  s.ground(-10, -10, 20, 18, {{0, 0, 10, 8}});
+  s.box(0, 0, 10, 8, 6, 0);
+  s.subdivide(3);
+  ASSERT_TRUE(owt::check_manifold(s.soup).manifold());
+  auto models = owt::build_models(s.soup, s.seg, {});
+  ASSERT_EQ(models.size(), 1u);
+  const auto& m = models[0];
+  EXPECT_EQ(m.status, "ok") << m.reason;
+  EXPECT_EQ(m.id, 0);
+  EXPECT_EQ(m.polygons.size(), 6u);
+  EXPECT_EQ(count_type(m, "WallSurface"), 4u);
+  EXPECT_EQ(count_type(m, "RoofSurface"), 1u);
+  EXPECT_EQ(count_type(m, "GroundSurface"), 1u);
+  EXPECT_NEAR(m.volume, 480.0, 480.0 * 0.02);
+  const auto truth = box_corners(0, 0, 10, 8, 0, 6);
+  for (const auto& poly : m.polygons) {
+    EXPECT_EQ(poly.size(), 4u);
+    for (const Vec3& p : poly) EXPECT_LT(nearest(p, truth), 0.01);
+  }
+  for (const Vec3& t : truth) EXPECT_LT(nearest(t, m.solid.positions), 0.01);
+  expect_valid_solid(m);
+  // outward: the roof polygon's normal points up, the ground's down
+  for (std::size_t i = 0; i < m.polygons.size(); ++i) {
+    const Vec3 n = owt::polygon_normal(m.polygons[i]);
+    if (m.polygon_types[i] == "RoofSurface") EXPECT_GT(n.z, 0);
+    if (m.polygon_types[i] == "GroundSurface") EXPECT_LT(n.z, 0);
+  }
+}
+
+TEST(Lod, GableHouse) {
+  Scene s;
+  s.ground(-10, -10, 20, 18, {{0, 0, 10, 8}});
+  s.gable(0, 0, 10, 8, 5, 8, 0);
+  s.subdivide(3);
+  auto models = owt::build_models(s.soup, s.seg, {});
+  ASSERT_EQ(models.size(), 1u);
+  const auto& m = models[0];
+  EXPECT_EQ(m.status, "ok") << m.reason;
+  EXPECT_EQ(m.polygons.size(), 7u);
+  EXPECT_EQ(count_type(m, "WallSurface"), 4u);
+  EXPECT_EQ(count_type(m, "RoofSurface"), 2u);
+  EXPECT_EQ(count_type(m, "GroundSurface"), 1u);
+  const double truth_volume = 10 * 8 * 5 + 0.5 * 8 * 3 * 10;
+  EXPECT_NEAR(m.volume, truth_volume, truth_volume * 0.02);
+  std::vector<Vec3> truth = box_corners(0, 0, 10, 8, 0, 5);
+  truth.push_back({0, 4, 8});
+  truth.push_back({10, 4, 8});
+  for (const auto& poly : m.polygons)
+    for (const Vec3& p : poly) EXPECT_LT(nearest(p, truth), 0.01);
+  for (const Vec3& t : truth) EXPECT_LT(nearest(t, m.solid.positions), 0.01);
+  EXPECT_EQ(m.solid.positions.size(), 10u);
+  expect_valid_solid(m);
+}
+
+// Mesh holes do not matter: a crack along a vertical corner, a hole in the roof and one at the
+// foot of a wall (like the remesher leaves along sharp creases and where the input had holes).
+TEST(Lod, HolesAndCracksAreBridged) {
+  Scene s;
+  s.ground(-10, -10, 20, 18, {{0, 0, 10, 8}});
+  s.box(0, 0, 10, 8, 6, 0);
+  s.subdivide(3);
+  owt::TriangleSoup holed = s.soup;
+  owt::Segmentation seg = s.seg;
+  holed.triangles.clear();
+  seg.label.clear(); seg.segment.clear(); seg.building.clear();
+  std::size_t removed[3] = {0, 0, 0};
+  for (std::size_t f = 0; f < s.soup.num_faces(); ++f) {
+    const Vec3 c = (s.soup.corner(f, 0) + s.soup.corner(f, 1) + s.soup.corner(f, 2)) / 3.0;
+    const bool crack = std::hypot(c.x - 10, c.y) < 0.5 && c.z > 1 && c.z < 4;
+    const bool roof_hole = owt::norm(c - Vec3{5, 4, 6}) < 1.5;
+    const bool foot_hole = owt::norm(c - Vec3{5, 0, 0.3}) < 1.0;
+    if (crack || roof_hole || foot_hole) {
+      removed[crack ? 0 : (roof_hole ? 1 : 2)]++;
+      continue;
+    }
+    holed.triangles.push_back(s.soup.triangles[f]);
+    seg.label.push_back(s.seg.label[f]);
+    seg.segment.push_back(s.seg.segment[f]);
+    seg.building.push_back(s.seg.building[f]);
+  }
+  ASSERT_GT(removed[0], 0u);
+  ASSERT_GT(removed[1], 0u);
+  ASSERT_GT(removed[2], 0u);
+  ASSERT_GT(owt::check_manifold(holed).boundary_edges, 0u);
+  auto models = owt::build_models(holed, seg, {});
+  ASSERT_EQ(models.size(), 1u);
+  const auto& m = models[0];
+  EXPECT_EQ(m.status, "ok") << m.reason;
+  EXPECT_EQ(m.polygons.size(), 6u);
+  EXPECT_NEAR(m.volume, 480.0, 480.0 * 0.02);
+  const auto truth = box_corners(0, 0, 10, 8, 0, 6);
+  for (const Vec3& t : truth) EXPECT_LT(nearest(t, m.solid.positions), 0.01);
+  expect_valid_solid(m);
+}
+
+// A wall split into two segments with slightly different planes (1.5 degrees apart, as region
+// growing may leave it) is one wall polygon: the two are merged and refitted.
+TEST(Lod, NearlyCoplanarSegmentsAreMerged) {
+  using owt::PlaneType;
+  Scene s;
+  s.ground(-10, -10, 20, 18, {{0, 0, 5, 8}, {5, 0, 10, 8}});
+  const int b = 0;
+  const double h = 6;
+  const double t = std::tan(1.5 * M_PI / 180.0) * 0.5;  // half a tilt either way
+  const Vec3 na = owt::normalized({t, -1, 0}), nb = owt::normalized({-t, -1, 0});
+  const int sa = s.plane(na, -owt::dot(na, Vec3{2.5, 0, 0}), PlaneType::wall, b);
+  const int sb = s.plane(nb, -owt::dot(nb, Vec3{7.5, 0, 0}), PlaneType::wall, b);
+  s.polygon({{0, 0, 0}, {5, 0, 0}, {5, 0, h}, {0, 0, h}}, 1, sa, b);
+  s.polygon({{5, 0, 0}, {10, 0, 0}, {10, 0, h}, {5, 0, h}}, 1, sb, b);
+  s.polygon({{10, 0, 0}, {10, 8, 0}, {10, 8, h}, {10, 0, h}}, 1, s.plane({1, 0, 0}, -10, PlaneType::wall, b), b);
+  const int north = s.plane({0, 1, 0}, -8, PlaneType::wall, b);
+  s.polygon({{10, 8, 0}, {5, 8, 0}, {5, 8, h}, {10, 8, h}}, 1, north, b);
+  s.polygon({{5, 8, 0}, {0, 8, 0}, {0, 8, h}, {5, 8, h}}, 1, north, b);
+  s.polygon({{0, 8, 0}, {0, 0, 0}, {0, 0, h}, {0, 8, h}}, 1, s.plane({-1, 0, 0}, 0, PlaneType::wall, b), b);
+  const int roof = s.plane({0, 0, 1}, -h, PlaneType::roof, b);
+  s.polygon({{0, 0, h}, {5, 0, h}, {5, 8, h}, {0, 8, h}}, 1, roof, b);
+  s.polygon({{5, 0, h}, {10, 0, h}, {10, 8, h}, {5, 8, h}}, 1, roof, b);
+  s.subdivide(2);
+  ASSERT_TRUE(owt::check_manifold(s.soup).manifold());
+  auto models = owt::build_models(s.soup, s.seg, {});
+  ASSERT_EQ(models.size(), 1u);
+  EXPECT_EQ(models[0].status, "ok") << models[0].reason;
+  EXPECT_EQ(models[0].polygons.size(), 6u);
+  EXPECT_NEAR(models[0].volume, 480.0, 480.0 * 0.02);
+  const auto truth = box_corners(0, 0, 10, 8, 0, 6);
+  for (const Vec3& c : truth) EXPECT_LT(nearest(c, models[0].solid.positions), 0.01);
+  expect_valid_solid(models[0]);
+  // Without the merge the two given planes stay two wall polygons meeting at x = 5, and the
+  // corners follow the (tilted) given planes instead of the mesh.
+  owt::LodParams p;
+  p.coplanar_angle_deg = 0;
+  auto unmerged = owt::build_models(s.soup, s.seg, p);
+  ASSERT_EQ(unmerged.size(), 1u);
+  EXPECT_EQ(unmerged[0].polygons.size(), 7u) << unmerged[0].status << " " << unmerged[0].reason;
+  EXPECT_LT(nearest({5, 2.5 * t, 0}, unmerged[0].solid.positions), 0.01);
+}
+
+TEST(Lod, BrokenSegmentationFallsBackToPrism) {
+  Scene s;
+  s.ground(-10, -10, 20, 18, {{0, 0, 10, 8}});
+  s.box(0, 0, 10, 8, 6, 0);
+  s.subdivide(3);
+  // Scatter a third of the building faces into random segments of the building.
+  std::mt19937 rng(7);
+  for (std::size_t f = 0; f < s.soup.num_faces(); ++f)
+    if (s.seg.building[f] == 0 && rng() % 3 == 0) s.seg.segment[f] = int(rng() % 5);
+  auto models = owt::build_models(s.soup, s.seg, {});
+  ASSERT_EQ(models.size(), 1u);
+  const auto& m = models[0];
+  EXPECT_EQ(m.status, "fallback");
+  EXPECT_FALSE(m.reason.empty());
+  std::cout << "[lod] broken segmentation: " << m.reason << "\n";
+  expect_valid_solid(m);
+  // footprint = the hull of the walls (10 x 8), from the ground seam to a roof height <= 6
+  EXPECT_GT(m.volume, 0.6 * 480);
+  EXPECT_LT(m.volume, 1.01 * 480);
+  EXPECT_EQ(count_type(m, "GroundSurface"), 1u);
+  EXPECT_EQ(count_type(m, "RoofSurface"), 1u);
+  EXPECT_EQ(count_type(m, "WallSurface"), 4u);
+
+  // Without fallback the same building is reported failed, with its reason.
+  owt::LodParams p;
+  p.fallback = false;
+  auto failed = owt::build_models(s.soup, s.seg, p);
+  ASSERT_EQ(failed.size(), 1u);
+  EXPECT_EQ(failed[0].status, "failed");
+  EXPECT_EQ(failed[0].reason, m.reason);
+  EXPECT_TRUE(failed[0].polygons.empty());
+}
+
+TEST(Lod, TwoBuildingsAreIndependent) {
+  Scene s;
+  s.ground(-10, -10, 40, 18, {{0, 0, 10, 8}, {20, 0, 26, 8}});
+  s.box(0, 0, 10, 8, 6, 0);
+  s.gable(20, 0, 26, 8, 4, 7, 1);
+  s.subdivide(2);
+  auto models = owt::build_models(s.soup, s.seg, {});
+  ASSERT_EQ(models.size(), 2u);
+  EXPECT_EQ(models[0].id, 0);
+  EXPECT_EQ(models[1].id, 1);
+  EXPECT_EQ(models[0].status, "ok") << models[0].reason;
+  EXPECT_EQ(models[1].status, "ok") << models[1].reason;
+  EXPECT_EQ(models[0].polygons.size(), 6u);
+  EXPECT_EQ(models[1].polygons.size(), 7u);
+  EXPECT_NEAR(models[0].volume, 480.0, 480 * 0.02);
+  const double v1 = 6 * 8 * 4 + 0.5 * 8 * 3 * 6;
+  EXPECT_NEAR(models[1].volume, v1, v1 * 0.02);
+  for (const auto& m : models) expect_valid_solid(m);
+
+  // Breaking building 1 leaves building 0 untouched.
+  std::mt19937 rng(3);
+  for (std::size_t f = 0; f < s.soup.num_faces(); ++f)
+    if (s.seg.building[f] == 1 && rng() % 3 == 0) s.seg.segment[f] = 5 + int(rng() % 6);
+  auto broken = owt::build_models(s.soup, s.seg, {});
+  ASSERT_EQ(broken.size(), 2u);
+  EXPECT_EQ(broken[0].status, "ok");
+  EXPECT_EQ(broken[0].polygons.size(), 6u);
+  EXPECT_DOUBLE_EQ(broken[0].volume, models[0].volume);
+  EXPECT_EQ(broken[1].status, "fallback");
+  expect_valid_solid(broken[1]);
+  // its prism stays inside the second footprint
+  for (const Vec3& p : broken[1].solid.positions) {
+    EXPECT_GE(p.x, 20 - 1e-9);
+    EXPECT_LE(p.x, 26 + 1e-9);
+  }
+}
+
+TEST(Lod, FootprintPrismAndValidation) {
+  std::vector<Vec3> pts{{0, 0, 1}, {4, 0, 2}, {4, 3, 0}, {0, 3, 5}, {2, 1, 3}, {2, 0, 0}};
+  auto m = owt::footprint_prism(pts, 0, 2);
+  ASSERT_EQ(m.polygons.size(), 6u);  // hull 4 corners (collinear (2,0) and inner (2,1) dropped)
+  EXPECT_NEAR(m.volume, 24.0, 1e-9);
+  expect_valid_solid(m);
+  // A model missing a polygon is not closed.
+  auto open = m;
+  open.solid.triangles.resize(open.solid.triangles.size() - 2);
+  EXPECT_NE(owt::validate_model(open).find("not closed"), std::string::npos);
+  // A bent polygon is not planar.
+  auto bent = m;
+  bent.polygons[0][0].z += 0.05;
+  EXPECT_NE(owt::validate_model(bent).find("not planar"), std::string::npos);
+  // Degenerate hull: no model.
+  EXPECT_TRUE(owt::footprint_prism({{0, 0, 0}, {1, 1, 0}, {2, 2, 0}}, 0, 1).polygons.empty());
+}
+
+TEST(Lod, BadInputIsRejected) {
+  Scene s;
+  s.ground(-10, -10, 20, 18, {{0, 0, 10, 8}});
+  s.box(0, 0, 10, 8, 6, 0);
+  auto seg = s.seg;
+  seg.label.pop_back();
+  EXPECT_THROW(owt::build_models(s.soup, seg, {}), owt::UsageError);
+  owt::LodParams p;
+  p.min_run_length = 0;
+  EXPECT_THROW(owt::build_models(s.soup, s.seg, p), owt::UsageError);
+  // No building: no models.
+  Scene g;
+  g.ground(0, 0, 10, 10, {});
+  EXPECT_TRUE(owt::build_models(g.soup, g.seg, {}).empty());
+}
+
+TEST(Lod, WritesCityJson) {
+  Scene s;
+  s.ground(-10, -10, 40, 18, {{0, 0, 10, 8}, {20, 0, 26, 8}});
+  s.box(0, 0, 10, 8, 6, 0);
+  s.gable(20, 0, 26, 8, 4, 7, 1);
+  auto models = owt::build_models(s.soup, s.seg, {});
+  owt_test::TempDir dir;
+  owt::Georef g;
+  g.srs = "EPSG:32633";
+  g.origin = {500000, 6000000, 10};
+  const std::string path = dir.file("buildings.city.json");
+  owt::write_cityjson(path, models, g);
+  const auto j = nlohmann::json::parse(owt_test::slurp(path));
+  EXPECT_EQ(j["type"], "CityJSON");
+  EXPECT_EQ(j["version"], "2.0");
+  EXPECT_EQ(j["metadata"]["referenceSystem"], "https://www.opengis.net/def/crs/EPSG/0/32633");
+  const auto& tr = j["transform"];
+  EXPECT_DOUBLE_EQ(tr["scale"][0].get<double>(), 0.001);
+  EXPECT_NEAR(tr["translate"][0].get<double>(), 500000.0, 1e-6);
+  EXPECT_NEAR(tr["translate"][2].get<double>(), 10.0, 1e-6);
+  ASSERT_EQ(j["CityObjects"].size(), 2u);
+  const auto& verts = j["vertices"];
+  EXPECT_EQ(verts.size(), 8u + 10u);
+  // Every vertex decodes to a true corner of one of the two buildings (in world coordinates).
+  std::vector<Vec3> truth = box_corners(0, 0, 10, 8, 0, 6);
+  for (const Vec3& p : box_corners(20, 0, 26, 8, 0, 4)) truth.push_back(p);
+  truth.push_back({20, 4, 7});
+  truth.push_back({26, 4, 7});
+  for (const auto& v : verts) {
+    Vec3 w{v[0].get<long long>() * 0.001 + tr["translate"][0].get<double>(),
+           v[1].get<long long>() * 0.001 + tr["translate"][1].get<double>(),
+           v[2].get<long long>() * 0.001 + tr["translate"][2].get<double>()};
+    EXPECT_LT(nearest(w - g.origin, truth), 0.002);
+  }
+  const auto& b1 = j["CityObjects"]["building_1"];
+  EXPECT_EQ(b1["type"], "Building");
+  const auto& geom = b1["geometry"][0];
+  EXPECT_EQ(geom["type"], "Solid");
+  EXPECT_EQ(geom["lod"], "2.2");
+  ASSERT_EQ(geom["boundaries"].size(), 1u);
+  EXPECT_EQ(geom["boundaries"][0].size(), 7u);
+  const auto& sem = geom["semantics"];
+  ASSERT_EQ(sem["values"][0].size(), 7u);
+  std::map<std::string, int> kinds;
+  for (const auto& v : sem["values"][0]) ++kinds[sem["surfaces"][v.get<int>()]["type"].get<std::string>()];
+  EXPECT_EQ(kinds["RoofSurface"], 2);
+  EXPECT_EQ(kinds["WallSurface"], 4);
+  EXPECT_EQ(kinds["GroundSurface"], 1);
+}
+
+// The real pipeline on an inset folder (production/, bare_earth.obj, truth/): ingest -> remesh
+// (voxel 0.1) -> segment (given bare earth) -> build_models. Every building must be a valid
+// closed solid; the largest one is compared with the (single) true building.
+static void expect_pipeline_matches_truth(const std::string& dir) {
+  owt::RemeshParams rp;
+  rp.voxel_size = 0.1;
+  rp.threads = 2;
+  const owt::TriangleSoup mesh = owt::soup_from_mesh(owt::remesh(owt::read_input(dir + "/production").soup, rp).mesh);
+  const owt::BareEarth be = owt::read_bare_earth(dir + "/bare_earth.obj");
+  const owt::Segmentation seg = owt::segment_mesh(mesh, &be);
+  ASSERT_GE(seg.buildings, 1u);
+  const auto models = owt::build_models(mesh, seg, {});
+  ASSERT_EQ(models.size(), seg.buildings);
+  const owt::Truth truth = owt::read_truth(dir + "/truth");
+  ASSERT_EQ(truth.buildings.size(), 1u);
+  const owt::TriangleSoup true_solid = owt::true_building_solid(truth.buildings[0]);
+  double true_volume = 0;
+  {
+    const Vec3 o = true_solid.positions[0];
+    for (const auto& t : true_solid.triangles)
+      true_volume += owt::dot(true_solid.positions[t[0]] - o,
+                              owt::cross(true_solid.positions[t[1]] - o, true_solid.positions[t[2]] - o)) / 6.0;
+  }
+  for (const auto& m : models) {
+    std::cout << "[lod] building " << m.id << ": " << m.status << " " << m.reason << ", " << m.polygons.size()
+              << " polygons, volume " << m.volume << " m3 (true " << true_volume << ")\n";
+    ASSERT_NE(m.status, "failed") << m.reason;
+    expect_valid_solid(m);
+  }
+  const auto& big = *std::max_element(models.begin(), models.end(),
+                                      [](const auto& a, const auto& b) { return a.volume < b.volume; });
+  const owt::SymmetricDistance d = owt::symmetric_distance(big.solid, true_solid);
+  std::cout << "[lod] largest model vs truth: rms " << d.both.rms << " m, p95 " << d.both.p95 << " m, max "
+            << d.both.max << " m; volume ratio " << big.volume / true_volume << "\n";
+  EXPECT_EQ(big.status, "ok") << big.reason;
+  EXPECT_EQ(big.polygons.size(), truth.buildings[0].faces.size());
+  EXPECT_LT(d.both.rms, 0.1);
+  EXPECT_NEAR(big.volume / true_volume, 1.0, 0.05);
+}
+
+// Measured: ok, 8 polygons (6 walls, roof, ground), rms 0.026 m, volume ratio 0.985.
+TEST(Lod, RemeshedSampleInsetGivesValidSolids) {
+  const std::string dir = std::string(OWT_DATA_DIR) + "/samples/tiny-1";
+  if (!std::filesystem::exists(dir + "/truth/truth.json")) GTEST_SKIP() << "no " << dir;
+  expect_pipeline_matches_truth(dir);
+}
+
+// A generated tiny inset with a sloped roof (seed 38: a rect house with a hip roof, 9 faces, when
+// written; the assertions hold against whatever truth the generator writes).
+TEST(Lod, RemeshedSynthHipRoofGivesValidSolid) {
+  owt_test::TempDir dir;
+  owt::SynthParams sp;
+  sp.seed = 38;
+  sp.preset = "tiny";
+  sp.threads = 2;
+  owt::write_synth_inset(dir.path.string(), sp);
+  expect_pipeline_matches_truth(dir.path.string());
+}
+
+// Survey (not run by default): tiny synth insets of several seeds through the whole pipeline.
+// Environment: OWT_LOD_SURVEY = "<preset> <first seed> <last seed> <voxel>" (default tiny 1 12 0.1).
+TEST(Lod, DISABLED_SurveySynthSeeds) {
+  std::string preset = "tiny";
+  uint64_t first = 1, last = 12;
+  double voxel = 0.1;
+  if (const char* e = std::getenv("OWT_LOD_SURVEY")) std::istringstream(e) >> preset >> first >> last >> voxel;
+  // A preset starting with '/' is an inset folder (production/, bare_earth.obj, truth/) or, for a
+  // .ply path, a mesh without truth (estimated bare earth; statuses only).
+  const bool folder = !preset.empty() && preset[0] == '/';
+  if (folder) last = first;
+  for (uint64_t seed = first; seed <= last; ++seed) {
+    owt_test::TempDir tmp;
+    const std::string root = folder ? preset : tmp.path.string();
+    if (!folder) {
+      owt::SynthParams sp;
+      sp.seed = seed;
+      sp.preset = preset;
+      sp.threads = 2;
+      owt::write_synth_inset(root, sp);
+    }
+    const bool ply = root.size() > 4 && root.substr(root.size() - 4) == ".ply";
+    owt::RemeshParams rp;
+    rp.voxel_size = voxel;
+    rp.threads = 2;
+    const owt::TriangleSoup mesh =
+        owt::soup_from_mesh(owt::remesh(owt::read_input(ply ? root : root + "/production").soup, rp).mesh);
+    owt::BareEarth be;
+    if (!ply) be = owt::read_bare_earth(root + "/bare_earth.obj");
+    const owt::Segmentation seg = owt::segment_mesh(mesh, ply ? nullptr : &be);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto models = owt::build_models(mesh, seg, {});
+    std::cout << "[survey] " << mesh.num_faces() << " faces, build_models "
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s\n";
+    if (ply) {
+      for (const auto& m : models)
+        std::cout << "[survey] " << root << " building " << m.id << ": " << m.status << " (" << m.reason
+                  << ") polygons " << m.polygons.size() << " volume " << m.volume << "\n";
+      continue;
+    }
+    const owt::Truth truth = owt::read_truth(root + "/truth");
+    const auto tj = nlohmann::json::parse(owt_test::slurp(root + "/truth/truth.json"));
+    for (const auto& m : models) {
+      double best = INFINITY;
+      std::size_t tf = 0;
+      std::string kind;
+      for (std::size_t i = 0; i < truth.buildings.size(); ++i) {
+        const auto ts = owt::true_building_solid(truth.buildings[i]);
+        if (m.solid.triangles.empty()) break;
+        const auto d = owt::symmetric_distance(m.solid, ts);
+        if (d.both.rms < best) {
+          best = d.both.rms;
+          tf = truth.buildings[i].faces.size();
+          const auto& jb = tj["buildings"][i];
+          kind = jb.value("shape", std::string("?")) + "/" + jb.value("roof_type", std::string("?"));
+        }
+      }
+      std::cout << "[survey] seed " << seed << " " << kind << " building " << m.id << ": " << m.status << " ("
+                << m.reason << ") polygons " << m.polygons.size() << "/" << tf << " rms " << best << " volume "
+                << m.volume << "\n";
+    }
+  }
+}

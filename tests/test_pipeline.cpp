@@ -101,7 +101,7 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
     EXPECT_GE(s["seconds"].get<double>(), 0.0);
     EXPECT_GT(s["peak_memory_mb"].get<double>(), 0.0);
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "segment", "texture", "plane_atlas"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "segment", "texture", "plane_atlas", "lod"}));
   // segmented.ply: the same mesh with the three int face properties of the contract.
   owt::PlyMesh seg = owt::read_ply((out / "segmented.ply").string(), nullptr);
   ASSERT_EQ(seg.soup.num_faces(), m.soup.num_faces());
@@ -120,6 +120,20 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
   std::ifstream pj(out / "buildings/0/planes.json");
   nlohmann::json planes = nlohmann::json::parse(pj);
   EXPECT_GE(planes["planes"].size(), 4u);
+  // The low-poly model of the sample's one building: a valid closed solid near the remeshed
+  // surface, in OBJ and GLB, and in the CityJSON file.
+  ASSERT_EQ(rep["buildings"].size(), 1u);
+  EXPECT_EQ(rep["buildings"][0]["status"], "ok") << rep["buildings"][0].dump();
+  EXPECT_LT(rep["buildings"][0]["distance_to_remeshed"]["rms"].get<double>(), 0.1);
+  owt::TriangleSoup model = owt::read_obj((out / "buildings/0/model.obj").string(), nullptr);
+  owt::MeshDiagnostics md = owt::inspect(model);
+  EXPECT_TRUE(md.closed);
+  EXPECT_EQ(md.self_intersecting_pairs, 0u);
+  EXPECT_TRUE(fs::exists(out / "buildings/0/model.glb"));
+  std::ifstream cj(out / "buildings.city.json");
+  nlohmann::json city = nlohmann::json::parse(cj);
+  EXPECT_EQ(city["version"], "2.0");
+  EXPECT_EQ(city["CityObjects"].size(), 1u);
   EXPECT_EQ(rep["stages"][2]["counts"]["faces"].get<std::size_t>(), m.soup.num_faces());
   EXPECT_EQ(rep["georeference"]["srs"], "EPSG:32633");
   for (auto& e : fs::directory_iterator(out))  // no staging left behind

@@ -289,16 +289,19 @@ int main(int argc, char** argv) {
         report.extra["georeference"] = extras;
       }
       owt::write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump());
+      const std::vector<owt::Image> source_textures = owt::load_textures(in.soup);
+      auto out_path = [&](const std::string& rel) { return out.path(rel); };
       owt::PlaneAtlasParams pap;
       pap.texel_size = texture_params.texel_size;
       pap.threads = common.threads;
-      owt::plane_atlas_stage(remeshed, segmentation, in.soup, pap,
-                             [&](const std::string& rel) { return out.path(rel); }, report);
-      report.extra["not_yet_implemented"] = {"low-poly building models (buildings/<id>/model.*, buildings.city.json)"};
+      owt::plane_atlas_stage(remeshed, segmentation, in.soup, source_textures, pap, out_path, report);
+      owt::LodStageResult lod = owt::lod_stage(remeshed, segmentation, in.soup, source_textures, in.georef,
+                                               owt::LodParams{}, texture_params, extras.dump(), out_path, report);
       write_json_file(out.path("report.json"), report.to_json());
       out.commit();
-      owt::log_info("run: wrote " + run_out + " (remeshed.ply, segmented.ply, textured.obj/.glb, buildings/*/planes.*, report.json)");
-      return 0;
+      owt::log_info("run: wrote " + run_out +
+                    " (remeshed.ply, segmented.ply, textured.*, buildings/<id>/model.* and planes.*, buildings.city.json, report.json)");
+      return lod.failed > 0 ? 3 : 0;
     }
   } catch (const owt::InputError& e) {
     std::fprintf(stderr, "owtbuild: error: %s\n", e.what());

@@ -3,6 +3,7 @@
 #include <owt/diagnose.hpp>
 #include <owt/io.hpp>
 #include <owt/mesh.hpp>
+#include <owt/lod.hpp>
 #include <owt/remesh.hpp>
 #include <owt/segment.hpp>
 #include <owt/texture.hpp>
@@ -38,8 +39,25 @@ TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source,
 /// `<dir>/buildings/<id>/planes.png` and `planes.json` through `out` (path mapper of an
 /// OutputDir). Returns the number of atlases written.
 std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
-                              const PlaneAtlasParams& params, const std::function<std::string(const std::string&)>& out,
-                              RunReport& report);
+                              const std::vector<Image>& source_textures, const PlaneAtlasParams& params,
+                              const std::function<std::string(const std::string&)>& out, RunReport& report);
+
+/// What the low-poly stage produced.
+struct LodStageResult {
+  std::vector<BuildingModel> models;
+  std::size_t ok = 0, fallback = 0, failed = 0;
+};
+
+/// Low-poly models as a reported stage ("lod"): stitches every building, validates it (fallback
+/// prism or failed with a reason, one building never stops the others), textures each written
+/// model by baking from `source`, and writes `buildings/<id>/model.obj/.mtl/_atlas0.png`,
+/// `model.glb` (extras: georeference) and `buildings.city.json` through `out`. Per-building
+/// status, reason, polygon/face counts and distance to the remeshed building surface go into
+/// report.extra["buildings"].
+LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
+                         const std::vector<Image>& source_textures, const Georef& georef, const LodParams& params,
+                         const TextureParams& texture, const std::string& extras_json,
+                         const std::function<std::string(const std::string&)>& out, RunReport& report);
 
 /// Parses a memory size: bytes, or a number with K/M/G/T suffix (powers of 1024), e.g. "12G".
 /// Throws UsageError.

@@ -2,15 +2,22 @@
 // timings into the run report.
 #include <owt/error.hpp>
 #include <owt/log.hpp>
+#include <owt/eval.hpp>
 #include <owt/image.hpp>
+#include <owt/polygon.hpp>
 #include <owt/pipeline.hpp>
 
 #include <cctype>
+#include <filesystem>
 #include <cmath>
 #include <cstdlib>
 #include <memory>
 
 namespace owt {
+
+namespace {
+std::string fs_parent(const std::string& path) { return std::filesystem::path(path).parent_path().string(); }
+}  // namespace
 
 SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, RunReport& report) {
   StageTimer timer("remesh");
@@ -78,14 +85,13 @@ TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source,
 }
 
 std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
-                              const PlaneAtlasParams& params, const std::function<std::string(const std::string&)>& out,
-                              RunReport& report) {
+                              const std::vector<Image>& textures, const PlaneAtlasParams& params,
+                              const std::function<std::string(const std::string&)>& out, RunReport& report) {
   StageTimer timer("plane_atlas");
   std::vector<std::vector<uint32_t>> faces_of(seg.buildings);
   for (std::size_t f = 0; f < seg.building.size(); ++f)
     if (seg.building[f] >= 0 && std::size_t(seg.building[f]) < faces_of.size())
       faces_of[std::size_t(seg.building[f])].push_back(uint32_t(f));
-  const std::vector<Image> textures = load_textures(source);
   std::size_t written = 0, planes = 0;
   for (std::size_t b = 0; b < faces_of.size(); ++b) {
     std::vector<AtlasPlane> major = major_planes(mesh, seg.label, seg.segment, &faces_of[b], params);
@@ -103,6 +109,71 @@ std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg,
   timer.report().counts = {{"buildings", faces_of.size()}, {"atlases", written}, {"planes", planes}};
   report.stages.push_back(timer.finish());
   return written;
+}
+
+LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
+                         const std::vector<Image>& source_textures, const Georef& georef, const LodParams& params,
+                         const TextureParams& texture, const std::string& extras_json,
+                         const std::function<std::string(const std::string&)>& out, RunReport& report) {
+  StageTimer timer("lod");
+  LodStageResult res;
+  res.models = build_models(mesh, seg, params);
+  nlohmann::json buildings = nlohmann::json::array();
+  std::size_t polygons = 0;
+  for (BuildingModel& m : res.models) {
+    nlohmann::json b = {{"id", m.id}, {"status", m.status}, {"reason", m.reason}};
+    if (m.status != "failed") {
+      try {
+        // Texture: an atlas of the model's own faces, baked from the original photo texture.
+        std::vector<std::array<int, 2>> page_sizes;
+        TexturedMesh tm;
+        tm.soup = make_atlas_uvs(m.solid, texture, nullptr, &page_sizes);
+        tm.pages = bake(tm.soup, page_sizes, source, source_textures, texture, &tm.bake);
+        const std::string dir = "buildings/" + std::to_string(m.id);
+        write_textured_mesh(tm, fs_parent(out(dir + "/model.obj")), "model", extras_json);
+        // Distance of the model to the remeshed surface of this building.
+        TriangleSoup own;
+        own.positions = mesh.positions;
+        for (std::size_t f = 0; f < seg.building.size(); ++f)
+          if (seg.building[f] == m.id) own.triangles.push_back(mesh.triangles[f]);
+        if (!own.triangles.empty()) {
+          DistanceParams dp;
+          dp.samples_per_m2 = 20;
+          // Walls and roofs only: the ground polygon closes the solid under the building, where
+          // the remeshed surface has nothing.
+          TriangleSoup visible;
+          for (std::size_t p = 0; p < m.polygons.size(); ++p)
+            if (p >= m.polygon_types.size() || m.polygon_types[p] != "GroundSurface") triangulate_polygon(m.polygons[p], visible);
+          SymmetricDistance d = symmetric_distance(visible.triangles.empty() ? m.solid : visible, own, dp);
+          b["distance_to_remeshed"] = {{"rms", d.a_to_b.rms}, {"p95", d.a_to_b.p95}, {"max", d.a_to_b.max}};
+        }
+        b["polygons"] = m.polygons.size();
+        b["faces"] = m.solid.num_faces();
+        b["volume_m3"] = m.volume;
+        b["texture_coverage"] = tm.bake.coverage();
+        polygons += m.polygons.size();
+      } catch (const std::exception& e) {
+        m.status = "failed";
+        m.reason = std::string("texture/write: ") + e.what();
+        b["status"] = m.status;
+        b["reason"] = m.reason;
+      }
+    }
+    if (m.status == "ok") ++res.ok;
+    else if (m.status == "fallback") ++res.fallback;
+    else ++res.failed;
+    if (m.status != "ok") timer.report().warnings.push_back("building " + std::to_string(m.id) + ": " + m.status + " (" + m.reason + ")");
+    buildings.push_back(b);
+  }
+  write_cityjson(out("buildings.city.json"), res.models, georef);
+  for (const std::string& w : timer.report().warnings) log_warning(w);
+  timer.report().counts = {{"buildings", res.models.size()}, {"ok", res.ok}, {"fallback", res.fallback},
+                           {"failed", res.failed}, {"polygons", polygons}};
+  report.extra["buildings"] = buildings;
+  report.stages.push_back(timer.finish());
+  log_info("lod: " + std::to_string(res.ok) + " ok, " + std::to_string(res.fallback) + " fallback, " +
+           std::to_string(res.failed) + " failed");
+  return res;
 }
 
 double parse_memory_size(const std::string& text) {

@@ -9,6 +9,8 @@ PKGS=(build-essential cmake ninja-build ccache pkg-config
   libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy)
 if [ "${OWT_WITH_FUZZ:-0}" = 1 ]; then PKGS+=(clang libclang-rt-14-dev); fi
+# Node.js + npm for Khronos' gltf-validator (scripts/validate-outputs.sh); keep an existing install.
+if ! command -v npm >/dev/null 2>&1; then PKGS+=(nodejs npm); fi
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

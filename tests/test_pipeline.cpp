@@ -134,6 +134,21 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
   nlohmann::json city = nlohmann::json::parse(cj);
   EXPECT_EQ(city["version"], "2.0");
   EXPECT_EQ(city["CityObjects"].size(), 1u);
+  // Issue-6 measures against the sample's truth: RMS <= 0.10 m, Hausdorff <= 0.35 m, polygons
+  // <= 1.3 x true. Texture PSNR is far from the 25 dB target today (measured 17.2 dB at these
+  // 5 cm texels): the bound below only guards against regressions (docs/status.md).
+  owt::EvalParams ep;
+  ep.truth_dir = kSample;
+  ep.what = "lod";
+  nlohmann::json ev = owt::evaluate(out.string(), ep);
+  ASSERT_EQ(ev["buildings"].size(), 1u);
+  const nlohmann::json& b = ev["buildings"][0];
+  EXPECT_LE(b["distance"]["both"]["rms"].get<double>(), 0.10) << b.dump();
+  EXPECT_LE(b["hausdorff"].get<double>(), 0.35) << b.dump();
+  EXPECT_LE(b["polygons"].get<double>(), 1.3 * b["true_polygons"].get<double>()) << b.dump();
+  ASSERT_TRUE(b.contains("texture") && b["texture"].is_object()) << b.dump();
+  EXPECT_GE(b["texture"]["psnr_db"].get<double>(), 15.0) << b.dump();
+  EXPECT_GE(b["texture"]["coverage"].get<double>(), 0.7) << b.dump();
   EXPECT_EQ(rep["stages"][2]["counts"]["faces"].get<std::size_t>(), m.soup.num_faces());
   EXPECT_EQ(rep["georeference"]["srs"], "EPSG:32633");
   for (auto& e : fs::directory_iterator(out))  // no staging left behind

@@ -73,6 +73,7 @@ struct TrueFace {
   std::vector<Vec3> polygon;    ///< planar, simple, possibly non-convex
   std::array<double, 4> plane{0, 0, 1, 0};  ///< nx, ny, nz, d (outward unit normal)
   double area = 0;              ///< m² (as stated by the truth; recomputed when absent)
+  nlohmann::json color;         ///< the true colour function ({"fn", "params"}), null when absent
 };
 
 struct TrueBuilding {

@@ -2,7 +2,12 @@
 /// folder with low-poly buildings), reads the truth, and assembles the JSON of docs/quality.md.
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
+#include <owt/image.hpp>
+#include <owt/synth.hpp>
+#include <owt/texture.hpp>
 #include <owt/io.hpp>
+
+#include "eval/nearest.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -162,6 +167,43 @@ std::string model_file(const fs::path& dir) {
   return {};
 }
 
+/// Texture PSNR / MAE / coverage of a textured model against the true colour function of the
+/// building's faces (truth.json `color`, evaluated by owt::synth_true_colour): each sample takes
+/// the colour of the nearest true face. Null (with a warning) when the truth's colour functions
+/// are not ones this project can evaluate (another generator's).
+nlohmann::json model_texture_json(const TriangleSoup& model, const TrueBuilding& building, const EvalParams& params,
+                                  std::vector<std::string>& warnings) {
+  TriangleSoup faces;
+  std::vector<std::size_t> face_of;  // triangle -> index into building.faces
+  for (std::size_t k = 0; k < building.faces.size(); ++k) {
+    const std::size_t n = triangulate_polygon(building.faces[k].polygon, faces);
+    face_of.insert(face_of.end(), n, k);
+    if (building.faces[k].color.is_null()) {
+      warnings.push_back("texture: truth face " + std::to_string(building.faces[k].id) + " has no colour function");
+      return nullptr;
+    }
+  }
+  if (faces.triangles.empty()) return nullptr;
+  const eval_detail::NearestTriangle nearest(faces);
+  std::vector<Image> textures;
+  try {
+    textures = load_textures(model);
+    const Vec3 probe = faces.positions[0];
+    synth_true_colour(building.faces[face_of[0]].color, probe);  // can this truth be evaluated?
+  } catch (const std::exception& e) {
+    warnings.push_back(std::string("texture: not measured: ") + e.what());
+    return nullptr;
+  }
+  auto truth_colour = [&](const Vec3& p, std::size_t) {
+    const auto hit = nearest.nearest(p);
+    return synth_true_colour(building.faces[face_of[hit.face]].color, hit.point);
+  };
+  const std::size_t count = std::min<std::size_t>(
+      params.distance.max_samples, std::max<std::size_t>(1000, std::size_t(model.area() * params.distance.samples_per_m2)));
+  const TextureScore s = texture_score(model, textures, truth_colour, count, params.distance.seed);
+  return {{"psnr_db", num(s.psnr)}, {"mae", num(s.mae)}, {"coverage", num(s.coverage)}, {"samples", s.samples}};
+}
+
 nlohmann::json evaluate_lod(const std::string& path, const Truth& truth, const EvalParams& params,
                             std::vector<std::string>& warnings) {
   const fs::path root = fs::path(path) / "buildings";
@@ -221,6 +263,7 @@ nlohmann::json evaluate_lod(const std::string& path, const Truth& truth, const E
     jb["true_polygons"] = truth.buildings[best].faces.size();
     jb["area_m2"] = num(model.area());
     jb["true_area_m2"] = num(solids[best].area());
+    if (model.has_uvs()) jb["texture"] = model_texture_json(model, truth.buildings[best], params, warnings);
     sum_rms += d.both.rms;
     max_h = std::max(max_h, std::max(d.a_to_b.max, d.b_to_a.max));
     ++evaluated;

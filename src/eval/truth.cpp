@@ -95,6 +95,7 @@ Truth read_truth(const std::string& truth_dir) {
         f.id = jf.contains("id") && jf["id"].is_number_integer() ? jf["id"].get<int>() : index;
         if (!jf.contains("type") || !jf["type"].is_string()) throw InputError(file, fw + ": type missing");
         f.type = jf["type"].get<std::string>();
+        if (jf.contains("color") && jf["color"].is_object()) f.color = jf["color"];
         if (!jf.contains("polygon") || !jf["polygon"].is_array() || jf["polygon"].size() < 3)
           throw InputError(file, fw + ": polygon needs at least 3 points");
         if (jf["polygon"].size() > kMaxPolygonCorners)

@@ -16,6 +16,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/MeshToVolume.h>
 #include <openvdb/tree/LeafManager.h>
+#include <owt/log.hpp>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
@@ -141,7 +142,13 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
   const FloatTree& st = sg->tree();
   const FloatTree& ut = udf->tree();
   const Vec3 centre = soup.centre;
+  Progress mc_progress("remesh: marching cubes", mleaves.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mleaves.size(), 8), [&](const auto& r) {
+    struct Advance {
+      Progress& p;
+      std::size_t n;
+      ~Advance() { p.advance(n); }
+    } advance{mc_progress, r.size()};
     openvdb::tree::ValueAccessor<const FloatTree> sacc(st), uacc(ut);
     for (std::size_t l = r.begin(); l < r.end(); ++l) {
       CellOut& co = outs[l];

@@ -15,6 +15,7 @@
 #include "remesh/remesh_internal.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <owt/log.hpp>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
@@ -304,7 +305,13 @@ void for_each_knn(const std::vector<FaceRec>& F, const FaceGrid& grid, const std
                   const std::vector<uint32_t>& block_begin, const std::vector<float>* udf,
                   float base_radius, int k, Fn&& fn) {
   std::size_t nblocks = block_begin.empty() ? 0 : block_begin.size() - 1;
+  Progress progress("remesh: sign", nblocks);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nblocks, 4), [&](const auto& r) {
+    struct Advance {
+      Progress& p;
+      std::size_t n;
+      ~Advance() { p.advance(n); }
+    } advance{progress, r.size()};
     std::vector<uint32_t> cand;
     std::vector<std::pair<float, uint32_t>> order;
     Candidates C;

@@ -5,6 +5,7 @@
 
 #include <owt/error.hpp>
 
+#include <owt/log.hpp>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -183,9 +184,14 @@ TriangleSoup make_atlas_uvs(const TriangleSoup& mesh, const TextureParams& param
   std::vector<int32_t> scratch(nf, -1);
   tbb::task_arena arena(tex::thread_count(params.threads));
   for (int round = 0; !pending.empty(); ++round) {
+    Progress progress("texture: charts, round " + std::to_string(round + 1), pending.size());
     arena.execute([&] {
-      tbb::parallel_for(std::size_t(0), pending.size(), [&](std::size_t i) { parameterize(mesh, weld, params, pending[i]); });
+      tbb::parallel_for(std::size_t(0), pending.size(), [&](std::size_t i) {
+        parameterize(mesh, weld, params, pending[i]);
+        progress.advance();
+      });
     });
+    progress.done();
     std::vector<ChartUV> next;
     for (auto& c : pending) {
       if (c.ok || round >= 24) {

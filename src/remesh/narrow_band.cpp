@@ -144,11 +144,6 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
   const Vec3 centre = soup.centre;
   Progress mc_progress("remesh: marching cubes", mleaves.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mleaves.size(), 8), [&](const auto& r) {
-    struct Advance {
-      Progress& p;
-      std::size_t n;
-      ~Advance() { p.advance(n); }
-    } advance{mc_progress, r.size()};
     openvdb::tree::ValueAccessor<const FloatTree> sacc(st), uacc(ut);
     for (std::size_t l = r.begin(); l < r.end(); ++l) {
       CellOut& co = outs[l];
@@ -219,6 +214,7 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
         }
       }
     }
+    mc_progress.advance(r.size());
   });
   sg.reset();
   udf.reset();

@@ -307,11 +307,6 @@ void for_each_knn(const std::vector<FaceRec>& F, const FaceGrid& grid, const std
   std::size_t nblocks = block_begin.empty() ? 0 : block_begin.size() - 1;
   Progress progress("remesh: sign", nblocks);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nblocks, 4), [&](const auto& r) {
-    struct Advance {
-      Progress& p;
-      std::size_t n;
-      ~Advance() { p.advance(n); }
-    } advance{progress, r.size()};
     std::vector<uint32_t> cand;
     std::vector<std::pair<float, uint32_t>> order;
     Candidates C;
@@ -352,6 +347,7 @@ void for_each_knn(const std::vector<FaceRec>& F, const FaceGrid& grid, const std
         fn(i, knn.best);
       }
     }
+    progress.advance(r.size());
   });
 }
 

@@ -48,6 +48,13 @@ std::optional<std::array<double, 4>> parse_aoi(const std::string& s) {
   return a;
 }
 
+owt::IngestParams ingest_params(const std::string& aoi, int threads) {
+  owt::IngestParams p;
+  p.aoi = parse_aoi(aoi);
+  p.threads = threads;
+  return p;
+}
+
 void write_json_file(const std::string& path, const nlohmann::json& j) {
   owt::write_atomically(path, [&](const std::string& tmp) {
     std::ofstream o(tmp);
@@ -178,9 +185,7 @@ int main(int argc, char** argv) {
                                                          std::size_t(common.threads));
   try {
     if (*info) {
-      owt::IngestParams ip;
-      ip.aoi = parse_aoi(info_aoi);
-      ip.threads = common.threads;
+      const owt::IngestParams ip = ingest_params(info_aoi, common.threads);
       owt::Ingested in = owt::read_input(info_input, ip);
       if (!info_json)
         for (const std::string& w : in.warnings) owt::log_warning(w);
@@ -213,9 +218,7 @@ int main(int argc, char** argv) {
     if (!max_memory.empty()) remesh_params.max_memory_bytes = owt::parse_memory_size(max_memory);
     if (*rem) {
       owt::RunReport report;
-      owt::IngestParams ip;
-      ip.aoi = parse_aoi(rem_aoi);
-      ip.threads = common.threads;
+      const owt::IngestParams ip = ingest_params(rem_aoi, common.threads);
       owt::Ingested in = owt::ingest_stage(rem_input, ip, report);
       owt::SurfaceMesh mesh = owt::remesh_stage(in.soup, remesh_params, report);
       owt::write_ply(rem_out, owt::soup_from_mesh(mesh));
@@ -236,10 +239,8 @@ int main(int argc, char** argv) {
     if (*tex) {
       owt::RunReport report;
       owt::Ingested mesh = owt::ingest_stage(tex_input, owt::IngestParams{}, report);
-      owt::IngestParams sp;
-      sp.threads = common.threads;
-      owt::Ingested source = owt::ingest_stage(tex_source, sp, report);
-      owt::TexturedMesh tm = owt::texture_stage(mesh.soup, source.soup, texture_params, nullptr, report);
+      owt::Ingested source = owt::ingest_stage(tex_source, ingest_params("", common.threads), report);
+      owt::TexturedMesh tm = owt::texture_stage(mesh.soup, source.soup, texture_params, nullptr, nullptr, report);
       owt::OutputDir out(tex_out);
       owt::write_textured_mesh(tm, out.staging_dir(), "textured");
       out.commit();
@@ -259,9 +260,7 @@ int main(int argc, char** argv) {
                            {"refine", refine},
                            {"texel", texture_params.texel_size},
                            {"page_size", texture_params.page_size}};
-      owt::IngestParams ip;
-      ip.aoi = parse_aoi(run_aoi);
-      ip.threads = common.threads;
+      const owt::IngestParams ip = ingest_params(run_aoi, common.threads);
       owt::Ingested in = owt::ingest_stage(run_input, ip, report);
       {
         owt::StageTimer t("diagnose");
@@ -273,8 +272,10 @@ int main(int argc, char** argv) {
       }
       const owt::TriangleSoup remeshed = owt::soup_from_mesh(owt::remesh_stage(in.soup, remesh_params, report));
       const owt::Segmentation segmentation = owt::segment_stage(remeshed, bare_earth, segment_params, report);
+      // The source textures are decoded once, for the texture, plane-atlas and low-poly stages.
+      const std::vector<owt::Image> source_textures = owt::load_textures(in.soup);
       owt::TexturedMesh textured =
-          owt::texture_stage(remeshed, in.soup, texture_params, &segmentation.segment, report);
+          owt::texture_stage(remeshed, in.soup, texture_params, &segmentation.segment, &source_textures, report);
       // Outputs are staged inside the output folder and moved into place only when every stage
       // succeeded.
       owt::OutputDir out(run_out);
@@ -289,7 +290,6 @@ int main(int argc, char** argv) {
         report.extra["georeference"] = extras;
       }
       owt::write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump());
-      const std::vector<owt::Image> source_textures = owt::load_textures(in.soup);
       auto out_path = [&](const std::string& rel) { return out.path(rel); };
       owt::PlaneAtlasParams pap;
       pap.texel_size = texture_params.texel_size;

@@ -31,9 +31,11 @@ SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, R
 Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_earth_path, const SegmentParams& params,
                            RunReport& report);
 
-/// Retexturing as a reported stage ("texture"): atlas + bake of `mesh` from `source`.
+/// Retexturing as a reported stage ("texture"): atlas + bake of `mesh` from `source`
+/// (`source_textures` decoded by the caller, or nullptr).
 TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source, const TextureParams& params,
-                           const std::vector<int32_t>* face_segment, RunReport& report);
+                           const std::vector<int32_t>* face_segment, const std::vector<Image>* source_textures,
+                           RunReport& report);
 
 /// The artist plane atlas of every building as a reported stage ("plane_atlas"): writes
 /// `<dir>/buildings/<id>/planes.png` and `planes.json` through `out` (path mapper of an

@@ -99,10 +99,12 @@ std::vector<Image> bake(const TriangleSoup& destination, const std::vector<std::
                         const TriangleSoup& source, const std::vector<Image>& source_textures,
                         const TextureParams& params = {}, BakeStats* stats = nullptr);
 
-/// The whole stage: atlas for `destination`, baked from `source_textured`.
-/// Throws UsageError for bad parameters or an empty destination.
+/// The whole stage: atlas for `destination`, baked from `source_textured`. `source_textures`
+/// (as from load_textures(source_textured)) may be passed when the caller decoded them already;
+/// nullptr decodes them here. Throws UsageError for bad parameters or an empty destination.
 TexturedMesh retexture(const TriangleSoup& destination, const TriangleSoup& source_textured,
-                       const TextureParams& params = {}, const std::vector<int32_t>* face_segment = nullptr);
+                       const TextureParams& params = {}, const std::vector<int32_t>* face_segment = nullptr,
+                       const std::vector<Image>* source_textures = nullptr);
 
 /// Writes `<dir>/<stem>_atlas<i>.png`, `<dir>/<stem>.obj` (+ .mtl) and `<dir>/<stem>.glb`
 /// (glb with `extras_json` and positions relative to `offset`). Sets the materials' texture_path

@@ -65,9 +65,10 @@ Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_ear
 }
 
 TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source, const TextureParams& params,
-                           const std::vector<int32_t>* face_segment, RunReport& report) {
+                           const std::vector<int32_t>* face_segment, const std::vector<Image>* source_textures,
+                           RunReport& report) {
   StageTimer timer("texture");
-  TexturedMesh tm = retexture(mesh, source, params, face_segment);
+  TexturedMesh tm = retexture(mesh, source, params, face_segment, source_textures);
   timer.report().counts = {{"texel_size", params.texel_size},
                            {"charts", tm.charts},
                            {"charts_split", tm.charts_split},

@@ -158,15 +158,16 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
 }
 
 TexturedMesh retexture(const TriangleSoup& destination, const TriangleSoup& source, const TextureParams& params,
-                       const std::vector<int32_t>* face_segment) {
+                       const std::vector<int32_t>* face_segment, const std::vector<Image>* source_textures) {
   if (destination.num_faces() == 0) throw UsageError("texture: the destination mesh has no faces");
   TexturedMesh out;
   auto t0 = std::chrono::steady_clock::now();
   std::vector<std::array<int, 2>> sizes;
   out.soup = make_atlas_uvs(destination, params, face_segment, &sizes, &out.charts, &out.charts_split);
   out.seconds_param = seconds_since(t0);
-  std::vector<Image> textures = load_textures(source);
-  out.pages = bake(out.soup, sizes, source, textures, params, &out.bake);
+  std::vector<Image> decoded;
+  if (!source_textures) decoded = load_textures(source);
+  out.pages = bake(out.soup, sizes, source, source_textures ? *source_textures : decoded, params, &out.bake);
   double total = 0;
   for (auto& s : sizes) total += double(s[0]) * s[1];
   out.atlas_fill = total > 0 ? double(out.bake.texels) / total : 0;

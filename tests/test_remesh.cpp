@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <cmath>
 #include <functional>
 #include <random>
@@ -376,6 +378,78 @@ TEST(Remesh, MeshFromSoupRejectsNonManifold) {
   TriangleSoup back = owt::soup_from_mesh(m);
   EXPECT_EQ(back.triangles.size(), 2u);
   EXPECT_EQ(owt::check_manifold(back).boundary_edges, 4u);
+}
+
+
+// The direct halfedge construction must give the same connectivity OpenMesh's add_face builds:
+// every halfedge invariant holds, boundary loops close, and circulators see whole fans.
+TEST(Remesh, MeshFromSoupConnectivity) {
+  TriangleSoup s;
+  const int n = 12;
+  for (int y = 0; y <= n; ++y)
+    for (int x = 0; x <= n; ++x) s.positions.push_back({double(x), double(y), 0.01 * x * y});
+  auto id = [&](int x, int y) { return uint32_t(y * (n + 1) + x); };
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      if (x >= 4 && x < 7 && y >= 5 && y < 8) continue;  // a 3x3 hole: a second boundary loop
+      s.triangles.push_back({id(x, y), id(x + 1, y), id(x + 1, y + 1)});
+      s.triangles.push_back({id(x, y), id(x + 1, y + 1), id(x, y + 1)});
+    }
+  s.positions.push_back({100, 100, 100});  // an isolated vertex
+  owt::SurfaceMesh m = owt::mesh_from_soup(s);
+  ASSERT_EQ(m.n_faces(), s.triangles.size());
+  ASSERT_EQ(m.n_vertices(), s.positions.size());
+  std::size_t boundary_halfedges = 0;
+  for (auto h : m.halfedges()) {
+    EXPECT_EQ(m.next_halfedge_handle(m.prev_halfedge_handle(h)), h);
+    EXPECT_EQ(m.to_vertex_handle(h), m.from_vertex_handle(m.next_halfedge_handle(h)));
+    EXPECT_EQ(m.opposite_halfedge_handle(m.opposite_halfedge_handle(h)), h);
+    if (m.is_boundary(h)) ++boundary_halfedges;
+    else EXPECT_EQ(m.face_handle(m.next_halfedge_handle(h)), m.face_handle(h));
+  }
+  const owt::ManifoldCheck mc = owt::check_manifold(s);
+  EXPECT_EQ(boundary_halfedges, mc.boundary_edges);
+  EXPECT_EQ(boundary_halfedges, std::size_t(4 * n + 4 * 3));
+  // Two boundary loops: the outer rim and the hole.
+  std::set<int> visited;
+  int loops = 0;
+  for (auto h : m.halfedges()) {
+    if (!m.is_boundary(h) || visited.count(h.idx())) continue;
+    ++loops;
+    auto g = h;
+    do {
+      visited.insert(g.idx());
+      g = m.next_halfedge_handle(g);
+    } while (g != h && visited.size() < 1000);
+    EXPECT_EQ(g, h);
+  }
+  EXPECT_EQ(loops, 2);
+  for (auto v : m.vertices()) {
+    std::size_t faces_around = 0;
+    for (auto f : m.vf_range(v)) {
+      (void)f;
+      ++faces_around;
+    }
+    std::size_t expected = 0;
+    for (const auto& t : s.triangles) expected += t[0] == uint32_t(v.idx()) || t[1] == uint32_t(v.idx()) || t[2] == uint32_t(v.idx());
+    EXPECT_EQ(faces_around, expected) << "vertex " << v.idx();
+    if (expected > 0 && m.is_boundary(v)) EXPECT_TRUE(m.is_boundary(m.halfedge_handle(v)));
+  }
+  // Faces keep their vertex order.
+  for (auto f : m.faces()) {
+    std::vector<uint32_t> vs;
+    for (auto v : m.fv_range(f)) vs.push_back(uint32_t(v.idx()));
+    const owt::Tri& t = s.triangles[f.idx()];
+    auto it = std::find(vs.begin(), vs.end(), t[0]);
+    ASSERT_NE(it, vs.end());
+    std::rotate(vs.begin(), it, vs.end());
+    EXPECT_EQ(vs, (std::vector<uint32_t>{t[0], t[1], t[2]}));
+  }
+  // A pinched vertex (two fans meeting at one vertex) is refused.
+  TriangleSoup p;
+  p.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {-1, 0, 0}, {0, -1, 0}};
+  p.triangles = {{0, 1, 2}, {0, 3, 4}};
+  EXPECT_THROW(owt::mesh_from_soup(p), owt::InputError);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <owt/log.hpp>
 #include <owt/output.hpp>
 #include <owt/pipeline.hpp>
+#include <owt/process.hpp>
 #include <owt/remesh.hpp>
 #include <owt/report.hpp>
 #include <owt/synth.hpp>
@@ -66,6 +67,7 @@ void write_json_file(const std::string& path, const nlohmann::json& j) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  owt::reexec_with_huge_page_malloc(argv);
   CLI::App app{"owtbuild: raw photogrammetry (iTwin Capture productions) to clean low-poly building models"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "owtbuild 0.1.0");
@@ -97,8 +99,8 @@ int main(int argc, char** argv) {
   std::string eval_result, eval_out;
   eval->add_option("result", eval_result, "remeshed/segmented .ply, mesh file, or run output folder")->required();
   eval->add_option("--truth", eval_params.truth_dir, "inset folder (with truth/truth.json)")->required();
-  eval->add_option("--what", eval_params.what, "remesh | segment | lod | auto")
-      ->check(CLI::IsMember({"remesh", "segment", "lod", "auto"}));
+  eval->add_option("--what", eval_params.what, "remesh | segment | lod | texture | auto")
+      ->check(CLI::IsMember({"remesh", "segment", "lod", "texture", "auto"}));
   eval->add_option("--samples-per-m2", eval_params.distance.samples_per_m2, "distance sample density");
   eval->add_option("-o,--output", eval_out, "also write the JSON to this file");
   add_common(eval, common);

@@ -8,6 +8,7 @@
 #include <owt/pipeline.hpp>
 
 #include <cctype>
+#include <cstdio>
 #include <filesystem>
 #include <cmath>
 #include <cstdlib>
@@ -43,6 +44,12 @@ SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, R
               {"seconds_cleanup", r.seconds_cleanup}};
   s.warnings = r.warnings;
   report.stages.push_back(timer.finish());
+  {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "remesh: band %.2f s, sign %.2f s, marching cubes %.2f s, cleanup %.2f s",
+                  r.seconds_band, r.seconds_sign, r.seconds_mc, r.seconds_cleanup);
+    log_verbose(buf);
+  }
   log_info("remesh: " + std::to_string(r.faces) + " faces, " + std::to_string(r.components_dropped) +
            " components (" + std::to_string(r.faces_dropped) + " faces) dropped as floaters/sinkers");
   return std::move(r.mesh);

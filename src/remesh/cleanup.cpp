@@ -3,7 +3,10 @@
 /// removing the smaller fans; edge-connected components are labelled for the component filter.
 #include "remesh/remesh_internal.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <atomic>
 #include <numeric>
 
 namespace owt::remesh_detail {
@@ -61,10 +64,14 @@ std::size_t vertex_fans(uint32_t v, const uint32_t* fv, std::size_t n, const std
 }
 
 std::size_t split_pinched_vertices(McMesh& m) {
+  // Each pass checks its candidate vertices in parallel against the faces alive at the start of
+  // the pass and removes, at every pinched one, all fans but the largest; the removed faces'
+  // vertices are the candidates of the next pass. The result does not depend on thread timing.
   std::size_t removed_total = 0;
   const std::size_t nv = m.positions.size();
-  std::vector<uint32_t> fan, fv;
-  for (int pass = 0; pass < 50; ++pass) {
+  std::vector<uint32_t> cand(nv);
+  std::iota(cand.begin(), cand.end(), 0u);
+  for (int pass = 0; pass < 50 && !cand.empty(); ++pass) {
     std::vector<uint32_t> off(nv + 1, 0);
     for (const Tri& t : m.tris)
       for (int k = 0; k < 3; ++k) ++off[t[k] + 1];
@@ -72,55 +79,58 @@ std::size_t split_pinched_vertices(McMesh& m) {
     std::vector<uint32_t> list(off.back()), fill(off.begin(), off.end() - 1);
     for (uint32_t f = 0; f < m.tris.size(); ++f)
       for (int k = 0; k < 3; ++k) list[fill[m.tris[f][k]]++] = f;
-    std::vector<char> dead(m.tris.size(), 0);
-    std::size_t removed = 0;
-    for (uint32_t v = 0; v < nv; ++v) {
-      std::size_t n = off[v + 1] - off[v];
-      if (n < 2) continue;
-      // Faces already removed in this pass are ignored.
-      fv.clear();
-      for (uint32_t i = off[v]; i < off[v + 1]; ++i)
-        if (!dead[list[i]]) fv.push_back(list[i]);
-      if (fv.size() < 2) continue;
-      std::size_t g = vertex_fans(v, fv.data(), fv.size(), m.tris, fan);
-      if (g < 2) continue;
-      std::vector<std::size_t> size(g, 0);
-      for (uint32_t x : fan) ++size[x];
-      std::size_t keep = std::size_t(std::max_element(size.begin(), size.end()) - size.begin());
-      for (std::size_t i = 0; i < fv.size(); ++i)
-        if (fan[i] != keep && !dead[fv[i]]) {
-          dead[fv[i]] = 1;
-          ++removed;
-        }
+    fill = {};
+    std::vector<std::atomic<char>> dead(m.tris.size());
+    for (auto& d : dead) d.store(0, std::memory_order_relaxed);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cand.size(), 1024), [&](const auto& r) {
+      std::vector<uint32_t> fan;
+      std::vector<std::size_t> size;
+      for (std::size_t i = r.begin(); i < r.end(); ++i) {
+        const uint32_t v = cand[i];
+        const std::size_t n = off[v + 1] - off[v];
+        if (n < 2) continue;
+        std::size_t g = vertex_fans(v, list.data() + off[v], n, m.tris, fan);
+        if (g < 2) continue;
+        size.assign(g, 0);
+        for (uint32_t x : fan) ++size[x];
+        std::size_t keep = std::size_t(std::max_element(size.begin(), size.end()) - size.begin());
+        for (std::size_t j = 0; j < n; ++j)
+          if (fan[j] != keep) dead[list[off[v] + j]].store(1, std::memory_order_relaxed);
+      }
+    });
+    std::vector<char> touched(nv, 0);
+    std::size_t w = 0, removed = 0;
+    for (std::size_t f = 0; f < m.tris.size(); ++f) {
+      if (dead[f].load(std::memory_order_relaxed)) {
+        ++removed;
+        for (uint32_t v : m.tris[f]) touched[v] = 1;
+      } else {
+        m.tris[w++] = m.tris[f];
+      }
     }
-    if (removed == 0) break;
-    std::size_t w = 0;
-    for (std::size_t f = 0; f < m.tris.size(); ++f)
-      if (!dead[f]) m.tris[w++] = m.tris[f];
     m.tris.resize(w);
     removed_total += removed;
+    cand.clear();
+    for (uint32_t v = 0; v < nv; ++v)
+      if (touched[v]) cand.push_back(v);
   }
   return removed_total;
 }
 
 std::size_t face_components(const McMesh& m, std::vector<uint32_t>& label) {
+  // Every vertex is a single fan (split_pinched_vertices ran), so faces sharing a vertex are
+  // connected through edges: a union-find over vertices gives the edge-connected components.
   const std::size_t nf = m.tris.size();
-  std::vector<std::pair<uint64_t, uint32_t>> e;
-  e.reserve(3 * nf);
-  for (uint32_t f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      uint64_t a = m.tris[f][k], b = m.tris[f][(k + 1) % 3];
-      e.push_back({std::min(a, b) << 32 | std::max(a, b), f});
-    }
-  std::sort(e.begin(), e.end());
-  UnionFind uf(nf);
-  for (std::size_t i = 1; i < e.size(); ++i)
-    if (e[i].first == e[i - 1].first) uf.unite(e[i].second, e[i - 1].second);
+  UnionFind uf(m.positions.size());
+  for (const Tri& t : m.tris) {
+    uf.unite(t[0], t[1]);
+    uf.unite(t[0], t[2]);
+  }
   label.assign(nf, 0);
-  std::vector<uint32_t> id(nf, UINT32_MAX);
+  std::vector<uint32_t> id(m.positions.size(), UINT32_MAX);
   std::size_t n = 0;
   for (uint32_t f = 0; f < nf; ++f) {
-    uint32_t r = uf.find(f);
+    uint32_t r = uf.find(m.tris[f][0]);
     if (id[r] == UINT32_MAX) id[r] = uint32_t(n++);
     label[f] = id[r];
   }

@@ -1,9 +1,10 @@
 /// The OpenVDB part of remeshing (the only translation unit that includes OpenVDB):
-///  1. unsigned distance narrow band of the centred soup (tools::meshToVolume with
-///     UNSIGNED_DISTANCE_FIELD), band half-width surface_gate + 1.5 voxels (>= 2);
-///  2. the voxels within (surface_gate + 1) voxels of the soup are handed, leaf by leaf, to the
-///     sign estimator (sign.cpp) and stored in a second, sparser float grid;
-///  3. single-sided marching cubes over that grid's leaf nodes with the generated tables
+///  1. the band: voxels within (surface_gate + 1) voxels of the centred soup with their exact
+///     unsigned distance (make_band, sign.cpp: per 8^3 leaf, point-triangle distances inside
+///     each face's grown box);
+///  2. the band voxels are handed, leaf by leaf, to the sign estimator (sign.cpp); signed values
+///     and unsigned distances go into two sparse OpenVDB float grids of the same leaf topology;
+///  3. single-sided marching cubes over the signed grid's leaf nodes with the generated tables
 ///     (mc_table.cpp), ambiguous faces resolved by the asymptotic decider (depends on the face's
 ///     four values only, so neighbouring cells agree and the output is manifold); vertices are
 ///     keyed by (edge origin voxel, axis) and shared across cells. A cell polygon is emitted only
@@ -14,7 +15,6 @@
 #include <owt/error.hpp>
 
 #include <openvdb/openvdb.h>
-#include <openvdb/tools/MeshToVolume.h>
 #include <openvdb/tree/LeafManager.h>
 #include <owt/log.hpp>
 #include <tbb/parallel_for.h>
@@ -29,18 +29,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-struct SoupAdapter {
-  const CentredSoup& s;
-  double inv_h;
-  std::size_t polygonCount() const { return s.tris.size(); }
-  std::size_t pointCount() const { return s.pos.size(); }
-  std::size_t vertexCount(std::size_t) const { return 3; }
-  void getIndexSpacePoint(std::size_t n, std::size_t v, openvdb::Vec3d& pos) const {
-    const F3& p = s.pos[s.tris[n][v]];
-    pos = openvdb::Vec3d(p[0] * inv_h, p[1] * inv_h, p[2] * inv_h);
-  }
-};
 
 using FloatTree = openvdb::FloatTree;
 using Leaf = FloatTree::LeafNodeType;
@@ -64,75 +52,53 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
   const float gate = float(params.surface_gate * h);
   const float sign_limit = float((params.surface_gate + 1.0) * h);
 
-  // 1. unsigned distance band.
+  // 1. the band: voxels within (gate + 1) voxels of the soup, with exact unsigned distances.
   auto t0 = Clock::now();
-  auto xform = openvdb::math::Transform::createLinearTransform(h);
-  SoupAdapter adapter{soup, 1.0 / h};
-  const float band = float(std::max(2.0, params.surface_gate + 1.5));
-  openvdb::FloatGrid::Ptr udf = openvdb::tools::meshToVolume<openvdb::FloatGrid>(
-      adapter, *xform, band, band, openvdb::tools::UNSIGNED_DISTANCE_FIELD);
-  res.band_voxels = udf->activeVoxelCount();
-  openvdb::CoordBBox vb = udf->evalActiveVoxelBoundingBox();
-  if (vb.empty()) return out;
-  const openvdb::Coord base = vb.min() - openvdb::Coord(8);
-  const openvdb::Coord ext = vb.max() - base;
+  Band band = make_band(soup, h, sign_limit);
+  const std::size_t np = band.q.points.size();
+  res.band_voxels = np;
+  if (np == 0) return out;
+  openvdb::Coord bmin(INT32_MAX), bmax(INT32_MIN);
+  for (const auto& o : band.leaf_origin) {
+    bmin = openvdb::Coord::minComponent(bmin, openvdb::Coord(o[0], o[1], o[2]));
+    bmax = openvdb::Coord::maxComponent(bmax, openvdb::Coord(o[0] + 7, o[1] + 7, o[2] + 7));
+  }
+  const openvdb::Coord base = bmin - openvdb::Coord(8);
+  const openvdb::Coord ext = bmax - base;
   if (ext.x() >= int(kKeyMask) || ext.y() >= int(kKeyMask) || ext.z() >= int(kKeyMask))
     throw UsageError("remesh: the input spans more than 2^20 voxels along an axis at voxel size " +
                      std::to_string(h) + " m; use a larger --voxel or crop with --aoi");
   res.seconds_band = since(t0);
 
-  // 2. sign queries, one block per udf leaf.
+  // 2. signs, one block per leaf; the signed field and the unsigned distances go into two
+  //    sparse grids of the same leaf topology.
   t0 = Clock::now();
-  std::vector<const Leaf*> leaves;
-  udf->tree().getNodes(leaves);
-  std::vector<uint32_t> count(leaves.size() + 1, 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
-    for (std::size_t l = r.begin(); l < r.end(); ++l) {
-      uint32_t c = 0;
-      for (auto it = leaves[l]->cbeginValueOn(); it; ++it) c += *it < sign_limit;
-      count[l + 1] = c;
-    }
-  });
-  SignQueries q;
-  q.block_begin.resize(leaves.size() + 1);
-  std::partial_sum(count.begin(), count.end(), q.block_begin.begin());
-  const std::size_t np = q.block_begin.back();
-  q.points.resize(np);
-  q.udf.resize(np);
-  std::vector<uint16_t> offs(np);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
-    for (std::size_t l = r.begin(); l < r.end(); ++l) {
-      std::size_t o = q.block_begin[l];
-      for (auto it = leaves[l]->cbeginValueOn(); it; ++it) {
-        if (!(*it < sign_limit)) continue;
-        openvdb::Coord c = it.getCoord();
-        q.points[o] = {float(c.x() * h), float(c.y() * h), float(c.z() * h)};
-        q.udf[o] = *it;
-        offs[o] = uint16_t(it.pos());
-        ++o;
-      }
-    }
-  });
   std::vector<float> value;
-  estimate_signs(soup, q, h, params, value);
+  estimate_signs(soup, band.q, h, params, value);
   res.signed_voxels = np;
-
+  const std::size_t nleaves = band.leaf_origin.size();
   openvdb::FloatGrid::Ptr sg = openvdb::FloatGrid::create(0.f);
-  std::vector<Leaf*> sleaves(leaves.size(), nullptr);
-  for (std::size_t l = 0; l < leaves.size(); ++l) {
-    if (q.block_begin[l] == q.block_begin[l + 1]) continue;
-    sleaves[l] = new Leaf(leaves[l]->origin(), 0.f, false);
+  openvdb::FloatGrid::Ptr udf = openvdb::FloatGrid::create(0.f);
+  std::vector<Leaf*> sleaves(nleaves), uleaves(nleaves);
+  for (std::size_t l = 0; l < nleaves; ++l) {
+    const auto& o = band.leaf_origin[l];
+    sleaves[l] = new Leaf(openvdb::Coord(o[0], o[1], o[2]), 0.f, false);
+    uleaves[l] = new Leaf(openvdb::Coord(o[0], o[1], o[2]), 0.f, false);
     sg->tree().addLeaf(sleaves[l]);
+    udf->tree().addLeaf(uleaves[l]);
   }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
+  const auto& bb = band.q.block_begin;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nleaves, 16), [&](const auto& r) {
     for (std::size_t l = r.begin(); l < r.end(); ++l)
-      for (std::size_t i = q.block_begin[l]; i < q.block_begin[l + 1]; ++i)
-        if (std::isfinite(value[i])) sleaves[l]->setValueOn(offs[i], value[i]);
+      for (std::size_t i = bb[l]; i < bb[l + 1]; ++i) {
+        uleaves[l]->setValueOn(band.offset[i], band.q.udf[i]);
+        if (std::isfinite(value[i])) sleaves[l]->setValueOn(band.offset[i], value[i]);
+      }
   });
   std::vector<const Leaf*> mleaves;
   for (Leaf* l : sleaves)
-    if (l) mleaves.push_back(l);
-  q = SignQueries();
+    if (l->onVoxelCount() > 0) mleaves.push_back(l);
+  band = Band();
   value = std::vector<float>();
   res.seconds_sign = since(t0);
 

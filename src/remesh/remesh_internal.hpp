@@ -27,6 +27,18 @@ struct SignQueries {
   std::vector<uint32_t> block_begin;
 };
 
+/// The voxels within `limit` (world units) of the soup, with exact unsigned distances, grouped
+/// by 8^3 leaf block (OpenVDB leaf layout; leaves in ascending (x, y, z) order). Voxel (i, j, k)
+/// sits at (i h, j h, k h) in centred coordinates. Leaf l holds the points
+/// [q.block_begin[l], q.block_begin[l+1]) in ascending in-leaf offset order;
+/// leaf_origin[l] is its first voxel; offset[i] = (x&7)*64 + (y&7)*8 + (z&7) of point i.
+struct Band {
+  SignQueries q;
+  std::vector<std::array<int32_t, 3>> leaf_origin;
+  std::vector<uint16_t> offset;
+};
+Band make_band(const CentredSoup& soup, double voxel, double limit);
+
 /// Fills value[i]: signed field at points[i] (> 0 on the "outside" = the side the robustly voted
 /// normals point to; NaN when no face is near). plane_vote returns the distance to the fitted
 /// plane, winding_number returns sign(0 - w) * udf.
@@ -69,6 +81,7 @@ std::size_t split_pinched_vertices(McMesh& m);
 std::size_t vertex_fans(uint32_t v, const uint32_t* fv, std::size_t n, const std::vector<Tri>& tris,
                         std::vector<uint32_t>& fan);
 /// Labels edge-connected components; returns the count, label per face in `label`.
+/// Precondition: every vertex is a single fan (after split_pinched_vertices).
 std::size_t face_components(const McMesh& m, std::vector<uint32_t>& label);
 
 }  // namespace owt::remesh_detail

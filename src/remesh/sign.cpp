@@ -211,11 +211,26 @@ struct Knn {
     const std::size_t n = C.size();
     lb.resize(n);
     const float px = p[0], py = p[1], pz = p[2];
-    for (std::size_t i = 0; i < n; ++i) {  // vectorizable box lower bounds
-      float dx = std::max(std::max(C.lx[i] - px, px - C.hx[i]), 0.f);
-      float dy = std::max(std::max(C.ly[i] - py, py - C.hy[i]), 0.f);
-      float dz = std::max(std::max(C.lz[i] - pz, pz - C.hz[i]), 0.f);
-      lb[i] = dx * dx + dy * dy + dz * dz;
+    {  // box lower bounds, written so that the compiler vectorizes the loop
+      const float* __restrict lx = C.lx.data();
+      const float* __restrict ly = C.ly.data();
+      const float* __restrict lz = C.lz.data();
+      const float* __restrict hx = C.hx.data();
+      const float* __restrict hy = C.hy.data();
+      const float* __restrict hz = C.hz.data();
+      float* __restrict out = lb.data();
+      for (std::size_t i = 0; i < n; ++i) {
+        float dx = lx[i] - px, ex = px - hx[i];
+        float dy = ly[i] - py, ey = py - hy[i];
+        float dz = lz[i] - pz, ez = pz - hz[i];
+        dx = dx > ex ? dx : ex;
+        dy = dy > ey ? dy : ey;
+        dz = dz > ez ? dz : ez;
+        dx = dx > 0.f ? dx : 0.f;
+        dy = dy > 0.f ? dy : 0.f;
+        dz = dz > 0.f ? dz : 0.f;
+        out[i] = dx * dx + dy * dy + dz * dz;
+      }
     }
     float worst = max_d2;
     for (std::size_t i = 0; i < n; ++i) {
@@ -341,7 +356,7 @@ void for_each_knn(const std::vector<FaceRec>& F, const FaceGrid& grid, const std
       std::sort(order.begin(), order.end());
       C.clear();
       for (auto& o : order) C.add(F[o.second], o.second);
-      float maxd2 = R * R;
+      const float maxd2 = R * R;
       for (uint32_t i = p0; i < p1; ++i) {
         knn.run(pts[i], C, k, maxd2);
         fn(i, knn.best);
@@ -478,6 +493,143 @@ class WindingTree {
 };
 
 }  // namespace
+
+Band make_band(const CentredSoup& soup, double voxel, double limit) {
+  Band band;
+  if (soup.tris.empty()) {
+    band.q.block_begin.push_back(0);
+    return band;
+  }
+  const std::vector<FaceRec> F = make_faces(soup);
+  const float h = float(voxel), inv_h = float(1.0 / voxel), lim = float(limit), lim2 = lim * lim;
+  // Voxel index range of the face box grown by the limit (one voxel of slack for rounding).
+  auto vrange = [&](const FaceRec& f, int k) {
+    return std::pair<int, int>{int(std::floor((f.lo[k] - lim) * inv_h)), int(std::ceil((f.hi[k] + lim) * inv_h))};
+  };
+  auto lkey = [](int x, int y, int z) {
+    auto u = [](int v) { return uint64_t(uint32_t((v >> 3) + (1 << 20)) & 0x1fffffu); };
+    return u(x) << 42 | u(y) << 21 | u(z);
+  };
+  // (leaf key, face) pairs for every leaf a grown face box overlaps, sorted by key.
+  std::vector<std::size_t> count(F.size() + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, F.size(), 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      std::size_t c = 1;
+      for (int k = 0; k < 3; ++k) {
+        auto [a, b] = vrange(F[i], k);
+        c *= std::size_t((b >> 3) - (a >> 3) + 1);
+      }
+      count[i + 1] = c;
+    }
+  });
+  std::partial_sum(count.begin(), count.end(), count.begin());
+  std::vector<std::pair<uint64_t, uint32_t>> kv(count.back());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, F.size(), 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      auto [x0, x1] = vrange(F[i], 0);
+      auto [y0, y1] = vrange(F[i], 1);
+      auto [z0, z1] = vrange(F[i], 2);
+      std::size_t o = count[i];
+      for (int x = x0 >> 3; x <= x1 >> 3; ++x)
+        for (int y = y0 >> 3; y <= y1 >> 3; ++y)
+          for (int z = z0 >> 3; z <= z1 >> 3; ++z) kv[o++] = {lkey(x * 8, y * 8, z * 8), uint32_t(i)};
+    }
+  });
+  tbb::parallel_sort(kv.begin(), kv.end());
+  std::vector<std::size_t> lbeg;
+  for (std::size_t i = 0; i < kv.size(); ++i)
+    if (i == 0 || kv[i].first != kv[i - 1].first) lbeg.push_back(i);
+  lbeg.push_back(kv.size());
+  const std::size_t nleaves = lbeg.size() - 1;
+
+  // Per leaf: minimum exact distance over its faces, voxel by voxel inside each grown face box;
+  // the distance to the face's plane bounds the exact distance from below and prunes most tests.
+  std::vector<std::vector<std::pair<uint16_t, float>>> found(nleaves);
+  std::vector<std::array<int32_t, 3>> origin(nleaves);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nleaves, 8), [&](const auto& r) {
+    float d2[512];
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      std::array<int32_t, 3> o;
+      const uint64_t key = kv[lbeg[l]].first;
+      o[0] = (int32_t((key >> 42) & 0x1fffff) - (1 << 20)) * 8;
+      o[1] = (int32_t((key >> 21) & 0x1fffff) - (1 << 20)) * 8;
+      o[2] = (int32_t(key & 0x1fffff) - (1 << 20)) * 8;
+      origin[l] = o;
+      std::fill(d2, d2 + 512, lim2);
+      for (std::size_t j = lbeg[l]; j < lbeg[l + 1]; ++j) {
+        const FaceRec& f = F[kv[j].second];
+        int lo[3], hi[3];
+        for (int k = 0; k < 3; ++k) {
+          auto [a, b] = vrange(f, k);
+          lo[k] = std::max(a, o[k]);
+          hi[k] = std::min(b, o[k] + 7);
+        }
+        const float poff = dot3(f.n, f.a);
+        for (int x = lo[0]; x <= hi[0]; ++x) {
+          const float px = float(x) * h;
+          const float bx = std::max({f.lo[0] - px, px - f.hi[0], 0.f});
+          for (int y = lo[1]; y <= hi[1]; ++y) {
+            const float py = float(y) * h;
+            const float by = std::max({f.lo[1] - py, py - f.hi[1], 0.f});
+            const float bxy = bx * bx + by * by;
+            const float sxy = f.n[0] * px + f.n[1] * py - poff;
+            float* row = d2 + ((x - o[0]) << 6) + ((y - o[1]) << 3);
+            for (int z = lo[2]; z <= hi[2]; ++z) {
+              const float pz = float(z) * h;
+              const float s = sxy + f.n[2] * pz;
+              const float bz = std::max({f.lo[2] - pz, pz - f.hi[2], 0.f});
+              float& cur = row[z - o[2]];
+              // Lower bounds of the exact distance: to the face's plane and to its box.
+              if (s * s >= cur || bxy + bz * bz >= cur) continue;
+              const float dd = point_tri_dist2({px, py, pz}, f.a, f.b, f.c);
+              if (dd < cur) cur = dd;
+            }
+          }
+        }
+      }
+      auto& out = found[l];
+      for (int i = 0; i < 512; ++i)
+        if (d2[i] < lim2) out.push_back({uint16_t(i), std::sqrt(d2[i])});
+    }
+  });
+  kv = {};
+  // Flatten, dropping empty leaves.
+  std::size_t np = 0, nl = 0;
+  for (const auto& v : found) {
+    np += v.size();
+    nl += !v.empty();
+  }
+  band.q.points.resize(np);
+  band.q.udf.resize(np);
+  band.offset.resize(np);
+  band.leaf_origin.reserve(nl);
+  band.q.block_begin.reserve(nl + 1);
+  std::vector<std::size_t> first(nleaves, 0);
+  std::size_t p = 0;
+  for (std::size_t l = 0; l < nleaves; ++l) {
+    first[l] = p;
+    if (found[l].empty()) continue;
+    band.leaf_origin.push_back(origin[l]);
+    band.q.block_begin.push_back(uint32_t(p));
+    p += found[l].size();
+  }
+  band.q.block_begin.push_back(uint32_t(p));
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nleaves, 64), [&](const auto& r) {
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      std::size_t i = first[l];
+      const auto& o = origin[l];
+      for (const auto& [off, d] : found[l]) {
+        const int x = o[0] + (off >> 6), y = o[1] + ((off >> 3) & 7), z = o[2] + (off & 7);
+        band.q.points[i] = {float(x) * h, float(y) * h, float(z) * h};
+        band.q.udf[i] = d;
+        band.offset[i] = off;
+        ++i;
+      }
+      found[l] = {};
+    }
+  });
+  return band;
+}
 
 void estimate_signs(const CentredSoup& soup, const SignQueries& q, double voxel,
                     const RemeshParams& params, std::vector<float>& value) {

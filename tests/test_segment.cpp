@@ -242,6 +242,42 @@ TEST(Segment, CleanSceneEstimatedBareEarthAndRefinements) {
   }
 }
 
+TEST(Segment, SameResultOnOneAndTwoThreads) {
+  // A larger scene (~48 k faces: a dozen parallel blocks of 4096) with noise, estimated and given
+  // bare earth. No tree: in this larger scene the noisy crown of make_scene comes out as a sixth
+  // "building" (docs/segment.md, limits), which is not what this test is about.
+  std::vector<Bldg> b = kBuildings;
+  b.push_back({70, 10, 100, 40, 9, 14});
+  b.push_back({120, 60, 150, 95, 7, 0});
+  b.push_back({20, 70, 45, 100, 5, 9});
+  Scene sc = make_scene(b, 170, 110, false, 0.01);
+  ASSERT_GT(sc.soup.num_faces(), 40000u);
+  owt::BareEarth be = owt::bare_earth_from_mesh(terrain_only(170, 110, 1.0), 0.5);
+  const owt::BareEarth* const givens[] = {nullptr, &be};
+  for (const owt::BareEarth* given : givens)
+    for (auto m : {owt::RefineMethod::binary, owt::RefineMethod::alpha_expansion}) {
+      owt::SegmentParams p;
+      p.refine = m;
+      p.threads = 1;
+      owt::Segmentation a = owt::segment_mesh(sc.soup, given, p);
+      p.threads = 2;
+      owt::Segmentation c = owt::segment_mesh(sc.soup, given, p);
+      EXPECT_EQ(a.label, c.label);
+      EXPECT_EQ(a.segment, c.segment);
+      EXPECT_EQ(a.building, c.building);
+      EXPECT_EQ(a.maxflow, c.maxflow);
+      ASSERT_EQ(a.planes.size(), c.planes.size());
+      for (std::size_t i = 0; i < a.planes.size(); ++i) {
+        EXPECT_EQ(a.planes[i].n.x, c.planes[i].n.x);
+        EXPECT_EQ(a.planes[i].d, c.planes[i].d);
+        EXPECT_EQ(a.planes[i].area, c.planes[i].area);
+      }
+      EXPECT_EQ(a.buildings, 5u);
+      EXPECT_EQ(a.bare_earth.z, c.bare_earth.z);
+      check_scene(sc, a, 0.99, 0.95);
+    }
+}
+
 TEST(Segment, EstimatedBareEarthMatchesTerrain) {
   Scene sc = make_scene(kBuildings, 64, 44, false);
   owt::BareEarth be = owt::estimate_bare_earth(sc.soup, {});

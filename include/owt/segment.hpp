@@ -121,7 +121,7 @@ struct Segmentation {
   bool bare_earth_estimated = false;
   BareEarth bare_earth;           ///< the one used
   double seconds_bare_earth = 0, seconds_graph = 0, seconds_initial = 0, seconds_maxflow = 0,
-         seconds_planes = 0, seconds_refine = 0, seconds_total = 0;
+         seconds_planes = 0, seconds_refine = 0, seconds_instances = 0, seconds_total = 0;
   std::vector<std::string> warnings;
 };
 

@@ -5,14 +5,26 @@
 
 #include <owt/error.hpp>
 #include <owt/io.hpp>
+#include <owt/log.hpp>
 #include <owt/segment.hpp>
 
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
+#include <cstdlib>
+#include <new>
 #include <queue>
+
+#include <sys/mman.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+#include <tbb/task_arena.h>
 
 namespace owt {
 
@@ -22,15 +34,72 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 constexpr double kInf = 1e30;
 
+/// Allocator of the stage's large per-face arrays: blocks of 2 MiB or more are 2 MiB aligned and
+/// advised as transparent huge pages (MADV_HUGEPAGE; THP is "madvise" on Debian). First-touch page
+/// faults are otherwise a large part of the stage on big meshes (they dominated it in a VM: with
+/// huge pages the 1 M-face bench mesh took 0.75 s CPU instead of 1.19 s). Same values either way.
+template <class T>
+struct BigAlloc {
+  using value_type = T;
+  BigAlloc() = default;
+  template <class U>
+  BigAlloc(const BigAlloc<U>&) noexcept {}
+  static constexpr std::size_t kHuge = std::size_t(2) << 20;
+  T* allocate(std::size_t count) {
+    const std::size_t bytes = count * sizeof(T);
+    void* p = nullptr;
+    if (bytes >= kHuge) {
+      p = std::aligned_alloc(kHuge, (bytes + kHuge - 1) / kHuge * kHuge);
+      if (p) madvise(p, (bytes + kHuge - 1) / kHuge * kHuge, MADV_HUGEPAGE);
+    } else {
+      p = std::malloc(bytes ? bytes : 1);
+    }
+    if (!p) throw std::bad_alloc();
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t) noexcept { std::free(p); }
+  template <class U>
+  bool operator==(const BigAlloc<U>&) const noexcept { return true; }
+  template <class U>
+  bool operator!=(const BigAlloc<U>&) const noexcept { return false; }
+};
+template <class T>
+using Big = std::vector<T, BigAlloc<T>>;
+
+/// Parallel loop over [0, n) (grain 4096); the body must write disjoint data only.
+template <class F>
+void pfor(std::size_t n, F&& body) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) body(i);
+  });
+}
+
+/// Deterministic parallel sum: fixed chunks of 2^16 items summed in order inside each chunk, the
+/// chunk sums then added in chunk order, so the result does not depend on the thread count.
+template <class F>
+double chunk_sum(std::size_t n, F&& term) {
+  constexpr std::size_t C = std::size_t(1) << 16;
+  const std::size_t chunks = (n + C - 1) / C;
+  std::vector<double> part(chunks, 0.0);
+  tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+    double s = 0;
+    for (std::size_t i = c * C, e = std::min(n, (c + 1) * C); i < e; ++i) s += term(i);
+    part[c] = s;
+  });
+  double s = 0;
+  for (double v : part) s += v;
+  return s;
+}
+
 /// Face dual graph: per face up to three neighbours across edges shared by exactly two faces.
 struct DualGraph {
   std::size_t n = 0;
-  std::vector<Vec3> nrm, cen;
-  std::vector<double> area;
-  std::vector<float> zlo, zhi;
-  std::vector<std::array<int32_t, 3>> nb;
-  std::vector<std::array<float, 3>> len;  ///< shared edge length
-  std::vector<std::array<float, 3>> kt;   ///< Katz–Tal factor 1 / (1 + angdist / mean angdist)
+  Big<Vec3> nrm, cen;
+  Big<double> area;
+  Big<float> zlo, zhi;
+  Big<std::array<int32_t, 3>> nb;
+  Big<std::array<float, 3>> len;  ///< shared edge length
+  Big<std::array<float, 3>> kt;   ///< Katz–Tal factor 1 / (1 + angdist / mean angdist)
   double mean_edge = 0;
 };
 
@@ -39,11 +108,8 @@ DualGraph build_graph(const TriangleSoup& soup, double convex_eta, std::vector<s
   const std::size_t n = soup.num_faces();
   g.n = n;
   g.nrm.resize(n); g.cen.resize(n); g.area.resize(n); g.zlo.resize(n); g.zhi.resize(n);
-  g.nb.assign(n, {-1, -1, -1});
-  g.len.assign(n, {0, 0, 0});
-  g.kt.assign(n, {0, 0, 0});
-  double up = 0;
-  for (std::size_t f = 0; f < n; ++f) {
+  g.nb.resize(n); g.len.resize(n); g.kt.resize(n);
+  pfor(n, [&](std::size_t f) {
     Vec3 a = soup.corner(f, 0), b = soup.corner(f, 1), c = soup.corner(f, 2);
     Vec3 av = triangle_area_vector(a, b, c);
     g.area[f] = 0.5 * norm(av);
@@ -51,48 +117,72 @@ DualGraph build_graph(const TriangleSoup& soup, double convex_eta, std::vector<s
     g.cen[f] = (a + b + c) / 3.0;
     g.zlo[f] = float(std::min({a.z, b.z, c.z}));
     g.zhi[f] = float(std::max({a.z, b.z, c.z}));
-    up += av.z;
-  }
-  if (up < 0) {
+    g.nb[f] = {-1, -1, -1};
+    g.len[f] = {0, 0, 0};
+  });
+  if (chunk_sum(n, [&](std::size_t f) { return g.area[f] * g.nrm[f].z; }) < 0) {
     warnings.push_back("segment: the surface is oriented downwards; normals flipped");
-    for (auto& v : g.nrm) v = -v;
+    pfor(n, [&](std::size_t f) { g.nrm[f] = -g.nrm[f]; });
   }
-  std::vector<std::pair<uint64_t, uint32_t>> he;
-  he.reserve(3 * n);
+  // Vertex -> faces (CSR, faces ascending). Each face then finds, for each of its edges, the
+  // half-edges {u, v} of the faces around u: an edge with exactly two half-edges in two different
+  // faces joins them. Every face writes only its own three slots; both sides compute the same
+  // values (symmetric formulas), so the result does not depend on the order or thread count.
+  const std::size_t nv = soup.positions.size();
+  Big<uint32_t> off(nv + 1, 0);
   for (std::size_t f = 0; f < n; ++f)
+    for (int k = 0; k < 3; ++k) ++off[soup.triangles[f][k] + 1];
+  for (std::size_t v = 0; v < nv; ++v) off[v + 1] += off[v];
+  Big<uint32_t> vf(off[nv]);
+  {
+    Big<uint32_t> pos(off.begin(), off.end() - 1);
+    for (std::size_t f = 0; f < n; ++f)
+      for (int k = 0; k < 3; ++k) vf[pos[soup.triangles[f][k]]++] = uint32_t(f);
+  }
+  Big<std::array<float, 3>> ad(n);
+  pfor(n, [&](std::size_t f) {
+    ad[f] = {0, 0, 0};
+    const auto& t = soup.triangles[f];
     for (int k = 0; k < 3; ++k) {
-      uint64_t u = soup.triangles[f][k], v = soup.triangles[f][(k + 1) % 3];
+      uint32_t u = t[k], v = t[(k + 1) % 3];
       if (u == v) continue;
       if (u > v) std::swap(u, v);
-      he.emplace_back((u << 32) | v, uint32_t(f * 3 + k));
-    }
-  std::sort(he.begin(), he.end());
-  double ad_sum = 0, len_sum = 0;
-  std::size_t edges = 0;
-  std::vector<std::array<float, 3>> ad(n, {0, 0, 0});
-  for (std::size_t i = 0; i < he.size();) {
-    std::size_t j = i;
-    while (j < he.size() && he[j].first == he[i].first) ++j;
-    if (j - i == 2) {
-      uint32_t f = he[i].second / 3, k = he[i].second % 3, h = he[i + 1].second / 3, m = he[i + 1].second % 3;
-      if (f != h) {
-        Vec3 p = soup.positions[he[i].first >> 32], q = soup.positions[he[i].first & 0xffffffffu];
-        float l = float(norm(p - q));
-        double c = std::clamp(dot(g.nrm[f], g.nrm[h]), -1.0, 1.0);
-        bool concave = dot(g.nrm[f], g.cen[h] - g.cen[f]) > 1e-9 || dot(g.nrm[h], g.cen[f] - g.cen[h]) > 1e-9;
-        float d = float((concave ? 1.0 : convex_eta) * (1 - c));
-        g.nb[f][k] = int32_t(h); g.nb[h][m] = int32_t(f);
-        g.len[f][k] = g.len[h][m] = l;
-        ad[f][k] = ad[h][m] = d;
-        ad_sum += d; len_sum += l; ++edges;
+      int halfedges = 0, other = -1;
+      for (uint32_t i = off[u]; i < off[u + 1]; ++i) {
+        const uint32_t h = vf[i];
+        if (i > off[u] && vf[i - 1] == h) continue;  // a face listed twice (repeated vertex)
+        const auto& th = soup.triangles[h];
+        for (int m = 0; m < 3; ++m) {
+          uint32_t a = th[m], b = th[(m + 1) % 3];
+          if ((a == u && b == v) || (a == v && b == u)) {
+            ++halfedges;
+            if (h != f) other = int(h);
+          }
+        }
       }
+      if (halfedges != 2 || other < 0) continue;
+      const uint32_t h = uint32_t(other);
+      float l = float(norm(soup.positions[u] - soup.positions[v]));
+      double c = std::clamp(dot(g.nrm[f], g.nrm[h]), -1.0, 1.0);
+      bool concave = dot(g.nrm[f], g.cen[h] - g.cen[f]) > 1e-9 || dot(g.nrm[h], g.cen[f] - g.cen[h]) > 1e-9;
+      g.nb[f][k] = int32_t(h);
+      g.len[f][k] = l;
+      ad[f][k] = float((concave ? 1.0 : convex_eta) * (1 - c));
     }
-    i = j;
-  }
-  double mean_ad = edges ? std::max(ad_sum / edges, 1e-6) : 1.0;
-  g.mean_edge = edges ? len_sum / edges : 1.0;
-  for (std::size_t f = 0; f < n; ++f)
+  });
+  off = {};
+  vf = {};
+  // Every interior edge appears in two slots: sums over slots are twice the sums over edges.
+  const double slots = chunk_sum(n, [&](std::size_t f) {
+    return double((g.nb[f][0] >= 0) + (g.nb[f][1] >= 0) + (g.nb[f][2] >= 0));
+  });
+  const double ad_sum = chunk_sum(n, [&](std::size_t f) { return double(ad[f][0]) + ad[f][1] + ad[f][2]; });
+  const double len_sum = chunk_sum(n, [&](std::size_t f) { return double(g.len[f][0]) + g.len[f][1] + g.len[f][2]; });
+  double mean_ad = slots > 0 ? std::max(ad_sum / slots, 1e-6) : 1.0;
+  g.mean_edge = slots > 0 ? len_sum / slots : 1.0;
+  pfor(n, [&](std::size_t f) {
     for (int k = 0; k < 3; ++k) g.kt[f][k] = float(1.0 / (1.0 + ad[f][k] / mean_ad));
+  });
   return g;
 }
 
@@ -128,21 +218,22 @@ std::vector<int32_t> grow_regions(const DualGraph& g, const std::vector<uint8_t>
   const std::size_t n = g.n;
   std::vector<int32_t> reg(n, -1);
   regions.clear();
-  double mean_area = 0;
-  std::size_t cnt = 0;
-  for (std::size_t f = 0; f < n; ++f) if (eligible[f]) { mean_area += g.area[f]; ++cnt; }
+  const std::size_t cnt = std::size_t(chunk_sum(n, [&](std::size_t f) { return eligible[f] ? 1.0 : 0.0; }));
   if (!cnt) return reg;
-  mean_area /= double(cnt);
-  std::vector<std::pair<float, uint32_t>> seeds;
-  seeds.reserve(cnt);
-  for (std::size_t f = 0; f < n; ++f) {
-    if (!eligible[f] || g.area[f] <= 0) continue;
+  const double mean_area = chunk_sum(n, [&](std::size_t f) { return eligible[f] ? g.area[f] : 0.0; }) / double(cnt);
+  // Seeds by flatness (ties by face index: the pairs are unique, so the parallel sort is
+  // deterministic); faces that cannot seed get +inf and are cut off after the sort.
+  Big<std::pair<float, uint32_t>> seeds(n);
+  pfor(n, [&](std::size_t f) {
+    seeds[f] = {INFINITY, uint32_t(f)};
+    if (!eligible[f] || g.area[f] <= 0) return;
     double s = 0; int c = 0;
     for (int k = 0; k < 3; ++k) if (g.nb[f][k] >= 0) { s += 1 - dot(g.nrm[f], g.nrm[g.nb[f][k]]); ++c; }
-    if (c < 2) continue;
-    seeds.emplace_back(float(s / c), uint32_t(f));
-  }
-  std::sort(seeds.begin(), seeds.end());
+    if (c >= 2) seeds[f].first = float(s / c);
+  });
+  tbb::parallel_sort(seeds.begin(), seeds.end());
+  seeds.erase(std::partition_point(seeds.begin(), seeds.end(), [](const auto& p) { return p.first < INFINITY; }),
+              seeds.end());
   const double cos_t = std::cos(P.plane_angle_deg * M_PI / 180.0);
   std::vector<uint8_t> tried(n, 0);
   std::vector<uint32_t> members, queue;
@@ -220,22 +311,25 @@ void refine_planes(const DualGraph& g, const SegmentParams& P, const std::vector
                    const std::vector<Region>& regions) {
   const std::size_t n = g.n;
   constexpr int K = 4;
-  std::vector<std::array<int32_t, K>> cand(n);
-  for (std::size_t f = 0; f < n; ++f) { cand[f].fill(-1); if (seg[f] >= 0 && bld[f] >= 0) cand[f][0] = seg[f]; }
+  Big<std::array<int32_t, K>> cand(n), prev(n);
+  pfor(n, [&](std::size_t f) { cand[f].fill(-1); if (seg[f] >= 0 && bld[f] >= 0) cand[f][0] = seg[f]; });
   auto insert = [](std::array<int32_t, K>& c, int32_t s) {
     for (int k = 0; k < K; ++k) { if (c[k] == s) return; if (c[k] < 0) { c[k] = s; return; } }
   };
   for (int it = 0; it < std::max(1, P.refine_band); ++it) {
-    auto prev = cand;
-    for (std::size_t f = 0; f < n; ++f) {
-      if (bld[f] < 0 || seg[f] < 0) continue;
+    std::swap(cand, prev);
+    // each face rebuilds its own list from the previous round: same result on any thread count
+    pfor(n, [&](std::size_t f) {
+      cand[f] = prev[f];
+      if (bld[f] < 0 || seg[f] < 0) return;
       for (int k = 0; k < 3; ++k) {
         int32_t h = g.nb[f][k];
         if (h < 0 || bld[h] != bld[f]) continue;
         for (int32_t s : prev[h]) if (s >= 0) insert(cand[f], s);
       }
-    }
+    });
   }
+  prev = {};
   auto has = [&](std::size_t f, int32_t s) { for (int32_t c : cand[f]) if (c == s) return true; return false; };
   const double wscale = P.refine_smoothness * g.mean_edge;
   auto w_of = [&](std::size_t f, int k) { return wscale * g.len[f][k] * g.kt[f][k]; };
@@ -332,8 +426,8 @@ void check_params(const SegmentParams& p) {
       !(p.min_plane_area >= 0) || !(p.wall_max_nz > 0 && p.wall_max_nz < 1) || !(p.wall_min_height >= 0) ||
       !(p.ground_smoothness >= 0) || !(p.refine_smoothness >= 0) || !(p.convex_eta > 0 && p.convex_eta <= 1) ||
       !(p.absorb_area >= 0) || !(p.absorb_distance >= 0) || !(p.merge_angle_deg >= 0) || !(p.merge_distance >= 0) ||
-      p.refine_band < 0 || !(p.building_min_area >= 0) || !(p.ground_seed_height > 0))
-    throw UsageError("segment: invalid parameters (distances, areas and angles must be positive; angles < 90°)");
+      p.refine_band < 0 || !(p.building_min_area >= 0) || !(p.ground_seed_height > 0) || p.threads < 0)
+    throw UsageError("segment: invalid parameters (distances, areas and angles must be positive; angles < 90°; threads >= 0)");
 }
 
 }  // namespace
@@ -345,8 +439,8 @@ RefineMethod parse_refine_method(const std::string& t) {
   throw UsageError("unknown refinement '" + t + "' (alpha, binary, none)");
 }
 
-Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P) {
-  check_params(P);
+namespace {
+Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P) {
   const auto t_start = Clock::now();
   Segmentation S;
   const std::size_t n = soup.num_faces();
@@ -371,8 +465,8 @@ Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth,
   S.seconds_bare_earth = since(t0);
   t0 = Clock::now();
   DualGraph g = build_graph(soup, P.convex_eta, S.warnings);
-  std::vector<float> h(n);
-  for (std::size_t f = 0; f < n; ++f) h[f] = float(g.cen[f].z - S.bare_earth.height(g.cen[f].x, g.cen[f].y));
+  Big<float> h(n);
+  pfor(n, [&](std::size_t f) { h[f] = float(g.cen[f].z - S.bare_earth.height(g.cen[f].x, g.cen[f].y)); });
   S.seconds_graph = since(t0);
 
   // 2. initial partition over all faces; wall planes
@@ -390,11 +484,14 @@ Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth,
 
   // 3. ground cut
   t0 = Clock::now();
-  std::vector<double> c0(n), c1(n);
-  std::vector<CutEdge> edges;
-  edges.reserve(3 * n / 2);
+  std::vector<double> c0(n), c1(n);  // binary_min_cut takes std::vector
   const double wscale = P.ground_smoothness * g.mean_edge;
-  for (std::size_t f = 0; f < n; ++f) {
+  // edge slots: each face lists its edges to higher-numbered faces at a prefix-sum offset
+  std::vector<uint32_t> first_edge(n + 1, 0);
+  for (std::size_t f = 0; f < n; ++f)
+    first_edge[f + 1] = first_edge[f] + (g.nb[f][0] > int32_t(f)) + (g.nb[f][1] > int32_t(f)) + (g.nb[f][2] > int32_t(f));
+  std::vector<CutEdge> edges(first_edge[n]);
+  pfor(n, [&](std::size_t f) {
     double nz = g.nrm[f].z;
     bool wall = reg[f] >= 0 && wall_region[reg[f]];
     if (std::fabs(h[f]) < P.ground_seed_height && nz > P.ground_seed_min_nz) { c0[f] = 0; c1[f] = kInf; }
@@ -406,11 +503,13 @@ Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth,
       c0[f] = g.area[f] * (1 - p);
       c1[f] = g.area[f] * p;
     }
+    uint32_t e = first_edge[f];
     for (int k = 0; k < 3; ++k) {
       int32_t o = g.nb[f][k];
-      if (o > int32_t(f)) edges.push_back({int32_t(f), o, wscale * g.len[f][k] * g.kt[f][k]});
+      if (o > int32_t(f)) edges[e++] = {int32_t(f), o, wscale * g.len[f][k] * g.kt[f][k]};
     }
-  }
+  });
+  first_edge = {};
   std::vector<uint8_t> nonground = binary_min_cut(c0, c1, edges, &S.maxflow);
   edges.clear(); edges.shrink_to_fit();
   S.seconds_maxflow = since(t0);
@@ -518,8 +617,10 @@ Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth,
     }
     return next;
   };
+  t0 = Clock::now();
   find_instances();
   rebuild_regions(g, seg, regions);
+  S.seconds_instances = since(t0);
 
   // refinement of plane boundaries inside buildings
   t0 = Clock::now();
@@ -528,8 +629,10 @@ Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth,
     rebuild_regions(g, seg, regions);
   }
   S.seconds_refine = since(t0);
+  t0 = Clock::now();
   S.buildings = std::size_t(find_instances());
   rebuild_regions(g, seg, regions);
+  S.seconds_instances += since(t0);
 
   // outputs
   for (std::size_t f = 0; f < n; ++f) {
@@ -548,6 +651,28 @@ Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth,
     (p.type == PlaneType::wall ? S.walls : S.roofs)++;
   }
   S.seconds_total = since(t_start);
+  if (verbosity() >= Verbosity::verbose) {
+    char buf[400];
+    std::snprintf(buf, sizeof buf,
+                  "segment: %zu faces, %s bare earth %.2f s, graph %.2f s, initial planes %.2f s, ground cut %.2f s, "
+                  "planes %.2f s, instances %.2f s, refine %.2f s, total %.2f s",
+                  n, S.bare_earth_estimated ? "estimated" : "given", S.seconds_bare_earth, S.seconds_graph,
+                  S.seconds_initial, S.seconds_maxflow, S.seconds_planes, S.seconds_instances, S.seconds_refine,
+                  S.seconds_total);
+    log_verbose(buf);
+  }
+  return S;
+}
+
+}  // namespace
+
+Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P) {
+  check_params(P);
+  // Every parallel step writes disjoint data or sums in fixed chunks: the result does not
+  // depend on the thread count.
+  tbb::task_arena arena(P.threads > 0 ? P.threads : tbb::task_arena::automatic);
+  Segmentation S;
+  arena.execute([&] { S = segment_in_arena(soup, bare_earth, P); });
   return S;
 }
 
@@ -584,7 +709,8 @@ nlohmann::json segmentation_counts(const Segmentation& s) {
           {"seconds_initial_planes", s.seconds_initial},
           {"seconds_maxflow", s.seconds_maxflow},
           {"seconds_planes", s.seconds_planes},
-          {"seconds_refine", s.seconds_refine}};
+          {"seconds_refine", s.seconds_refine},
+          {"seconds_instances", s.seconds_instances}};
 }
 
 }  // namespace owt

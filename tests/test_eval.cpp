@@ -3,9 +3,11 @@
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
 #include <owt/io.hpp>
+#include <owt/synth.hpp>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -598,4 +600,183 @@ TEST(EvalEvaluate, SharedSyntheticInset) {
   const double ratio = j["area"]["ratio"].get<double>();
   EXPECT_GT(ratio, 0.85);
   EXPECT_LT(ratio, 1.0);
+}
+
+namespace {
+
+/// owt-brick on the wall y = 0 (u = +x, v = +z), 8 m x 4 m: blocks 0.5 x 0.25 m, 3 cm joints,
+/// one row of windows.
+nlohmann::json wall_colour() {
+  return {{"fn", "owt-brick"},
+          {"params",
+           {{"seed", 5}, {"color", {0.62, 0.3, 0.22}}, {"origin", {0, 0, 0}}, {"u", {1, 0, 0}}, {"v", {0, 0, 1}},
+            {"mortar", {0.69, 0.49, 0.43}}, {"block_w", 0.5}, {"block_h", 0.25}, {"joint", 0.03}, {"floor_h", 3.0},
+            {"sill", 0.9}, {"win_w", 1.2}, {"win_h", 1.4}, {"win_pitch", 2.8}, {"win_off", 1.0}, {"top", 4.0},
+            {"length", 8.0}}}};
+}
+
+/// The wall quad at y = `y`, UV = (x / 8, z / 4), one textured material.
+TriangleSoup textured_wall(double y) {
+  TriangleSoup s;
+  add_quad(s, {0, y, 0}, {8, y, 0}, {8, y, 4}, {0, y, 4});
+  s.corner_uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 0}, {1, 1}, {0, 1}};
+  owt::Material m;
+  m.name = "atlas";
+  m.texture_path = "in-memory";
+  s.materials.push_back(m);
+  s.face_material.assign(2, 0);
+  return s;
+}
+
+/// 1 cm atlas of the wall, each texel the true colour at its centre shifted by `shift` metres
+/// along the wall (0 = exact).
+owt::Image wall_atlas(const owt::ColourFunction& fn, double shift) {
+  owt::Image img;
+  img.width = 800;
+  img.height = 400;
+  img.channels = 3;
+  img.pixels.resize(std::size_t(img.width) * img.height * 3);
+  for (int py = 0; py < img.height; ++py)
+    for (int px = 0; px < img.width; ++px) {
+      // sample_texture: texel (px, py) has its centre at u = (px + .5) / W, v = 1 - (py + .5) / H
+      const Vec3 p{(px + 0.5) * 0.01 + shift, 0, 4.0 * (1 - (py + 0.5) / img.height)};
+      const auto c = fn(p);
+      for (int k = 0; k < 3; ++k) img.at(px, py)[k] = uint8_t(std::lround(std::clamp(c[k], 0.f, 1.f) * 255));
+    }
+  return img;
+}
+
+owt::ColouredSurface coloured_wall(const nlohmann::json& colour) {
+  owt::ColouredSurface cs;
+  add_quad(cs.soup, {0, 0, 0}, {8, 0, 0}, {8, 0, 4}, {0, 0, 4});
+  cs.fns.push_back(owt::synth_colour_function(colour));
+  cs.fn_class.push_back("wall");
+  cs.face_fn.assign(2, 0);
+  return cs;
+}
+
+}  // namespace
+
+TEST(EvalTexture, ExactAtlasScoresHighShiftedAtlasLow) {
+  const owt::ColouredSurface truth = coloured_wall(wall_colour());
+  const TriangleSoup mesh = textured_wall(0.01);  // 1 cm in front of the true wall
+  owt::TextureEvalParams tp;
+  tp.samples_per_m2 = 1000;
+  const auto exact = owt::texture_quality(mesh, {wall_atlas(truth.fns[0], 0)}, truth, tp);
+  const auto shifted = owt::texture_quality(mesh, {wall_atlas(truth.fns[0], 0.1)}, truth, tp);
+  std::printf("wall texture: exact 1 cm atlas %.1f dB (MAE %.2f), shifted 10 cm %.1f dB\n", exact.all.psnr,
+              exact.all.mae, shifted.all.psnr);
+  EXPECT_EQ(exact.all.samples, 32000u);
+  EXPECT_EQ(exact.all.scored, exact.all.samples);
+  EXPECT_DOUBLE_EQ(exact.all.coverage, 1.0);
+  EXPECT_GE(exact.all.psnr, 30.0);  // only the bilinear rounding of 3 cm joints at 1 cm texels
+  EXPECT_LT(shifted.all.psnr, exact.all.psnr - 8.0);
+  EXPECT_LT(shifted.all.psnr, 25.0);
+  ASSERT_EQ(exact.classes.size(), 1u);
+  EXPECT_EQ(exact.classes[0].first, "wall");
+  // Deterministic for a seed, whatever the thread count.
+  tp.threads = 1;
+  const auto again = owt::texture_quality(mesh, {wall_atlas(truth.fns[0], 0)}, truth, tp);
+  EXPECT_DOUBLE_EQ(again.all.psnr, exact.all.psnr);
+}
+
+TEST(EvalTexture, PlainColourCoverageAndFarSamples) {
+  const nlohmann::json plain = {{"fn", "owt-plain"}, {"params", {{"color", {0.2, 0.4, 0.6}}}}};
+  const owt::ColouredSurface truth = coloured_wall(plain);
+  TriangleSoup mesh = textured_wall(0.0);
+  owt::Image img = wall_atlas(truth.fns[0], 0);
+  owt::TextureEvalParams tp;
+  tp.samples_per_m2 = 500;
+  auto q = owt::texture_quality(mesh, {img}, truth, tp);
+  EXPECT_GE(q.all.psnr, 50.0);  // 8-bit rounding only
+  EXPECT_LT(q.all.mae, 0.5);
+  // Left half of the atlas black (background: the bake found no source there).
+  for (int py = 0; py < img.height; ++py)
+    for (int px = 0; px < img.width / 2; ++px) img.at(px, py)[0] = img.at(px, py)[1] = img.at(px, py)[2] = 0;
+  q = owt::texture_quality(mesh, {img}, truth, tp);
+  EXPECT_NEAR(q.all.coverage, 0.5, 0.02);
+  EXPECT_GE(q.all.psnr, 30.0);  // the covered half is still right (but for the bilinear seam)
+  // A floater 2 m in front of the wall (same area) is not scored.
+  TriangleSoup more = textured_wall(0.0);
+  TriangleSoup floater = textured_wall(2.0);
+  owt::append_soup(more, floater);
+  more.face_material.assign(4, 0);
+  more.face_material[0] = more.face_material[1] = 0;
+  q = owt::texture_quality(more, {wall_atlas(truth.fns[0], 0)}, truth, tp);
+  EXPECT_EQ(q.all.samples, 32000u);
+  EXPECT_NEAR(double(q.all.scored), 16000.0, 10.0);
+  EXPECT_GE(q.all.psnr, 50.0);
+  tp.max_distance = 1e9;
+  q = owt::texture_quality(more, {wall_atlas(truth.fns[0], 0)}, truth, tp);
+  EXPECT_EQ(q.all.scored, 32000u);
+  tp.max_distance = 0;
+  EXPECT_THROW(owt::texture_quality(more, {img}, truth, tp), owt::UsageError);
+}
+
+TEST(EvalTexture, UnknownColourFunctionIsNotMeasurable) {
+  owt::TrueBuilding b;
+  b.id = 3;
+  owt::TrueFace f;
+  f.id = 0;
+  f.type = "wall";
+  f.polygon = {{0, 0, 0}, {8, 0, 0}, {8, 0, 4}, {0, 0, 4}};
+  f.color = {{"fn", "wall"}, {"params", {{"block_w", 0.54}}}};
+  b.faces.push_back(f);
+  try {
+    owt::true_coloured_building(b);
+    FAIL() << "expected UsageError";
+  } catch (const owt::UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("'wall'"), std::string::npos) << e.what();
+  }
+  b.faces[0].color = nullptr;
+  EXPECT_THROW(owt::true_coloured_building(b), owt::UsageError);
+  b.faces[0].color = wall_colour();
+  EXPECT_EQ(owt::true_coloured_building(b).soup.num_faces(), 2u);
+}
+
+TEST(EvalTexture, SynthTileAgainstItsTruth) {
+  // A production tile of owtbuild synth is a textured mesh of its own truth: measurable, fully
+  // covered, and as good as its 2.5 cm JPEG atlas allows. The shared inset's truth uses another
+  // generator's colour functions: not measurable, with the reason.
+  TempDir tmp;
+  owt::SynthParams sp;
+  sp.seed = 1;
+  sp.preset = "tiny";
+  owt::write_synth_inset((tmp.path / "tiny").string(), sp);
+  const fs::path tile = tmp.path / "tiny/production/Data/Tile_+000_+000/Tile_+000_+000.obj";
+  ASSERT_TRUE(fs::exists(tile));
+  owt::EvalParams ep;
+  ep.truth_dir = (tmp.path / "tiny").string();
+  ep.distance.samples_per_m2 = 20;
+  ep.what = "texture";
+  nlohmann::json j = owt::evaluate(tile.string(), ep);
+  ASSERT_TRUE(j["texture"]["measurable"].get<bool>()) << j["texture"].dump();
+  const auto& t = j["texture"];
+  std::printf("synth tile texture: %.1f dB, coverage %.4f (%s)\n", t["psnr_db"].get<double>(),
+              t["coverage"].get<double>(), t["classes"].dump().c_str());
+  EXPECT_GE(t["coverage"].get<double>(), 0.99);
+  EXPECT_GE(t["psnr_db"].get<double>(), 27.0);
+  EXPECT_TRUE(t["classes"].contains("ground"));
+  EXPECT_TRUE(t["classes"].contains("wall"));
+  EXPECT_GT(t["scored"].get<double>(), 0.97 * t["samples"].get<double>());  // floaters are not scored
+  EXPECT_EQ(j["what"], "texture");
+  // `auto` on a textured mesh file and on a folder holding textured.obj: texture measured too.
+  ep.what = "auto";
+  j = owt::evaluate(tile.string(), ep);
+  EXPECT_TRUE(j["texture"]["measurable"].get<bool>());
+  fs::create_directories(tmp.path / "run");
+  for (const auto& e : fs::directory_iterator(tile.parent_path()))
+    fs::copy_file(e.path(), tmp.path / "run" / (e.path().extension() == ".obj" ? fs::path("textured.obj") : e.path().filename()));
+  j = owt::evaluate((tmp.path / "run").string(), ep);
+  EXPECT_EQ(j["what"], "texture");
+  EXPECT_TRUE(j["texture"]["measurable"].get<bool>());
+
+  const fs::path shared = fs::path(OWT_SHARED_DATA_DIR) / "synthetic-inset-42";
+  if (!fs::exists(shared / "truth" / "truth.json")) return;
+  ep.truth_dir = shared.string();
+  ep.what = "texture";
+  j = owt::evaluate((shared / "production/Data/Tile_+001_+001/Tile_+001_+001.obj").string(), ep);
+  EXPECT_FALSE(j["texture"]["measurable"].get<bool>());
+  EXPECT_NE(j["texture"]["reason"].get<std::string>().find("does not know"), std::string::npos) << j["texture"].dump();
+  EXPECT_FALSE(j["warnings"].empty());
 }

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <set>
@@ -605,6 +606,99 @@ TEST(SynthColour, JsonRoundTripAndUnknownFunction) {
     }
   }
   EXPECT_THROW(owt::synth_true_colour(json{{"fn", "wall"}, {"params", json::object()}}, Vec3{0, 0, 0}), owt::UsageError);
+}
+
+/// Squared-error accumulator of the "perfect bake" ceiling (8-bit scale, RGB).
+struct Psnr {
+  double se = 0;
+  std::size_t n = 0;
+  void add(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+    for (int k = 0; k < 3; ++k) se += (255 * (a[k] - b[k])) * (255 * (a[k] - b[k]));
+    n += 3;
+  }
+  void add(const Psnr& o) {
+    se += o.se;
+    n += o.n;
+  }
+  double db() const { return n && se > 0 ? 10 * std::log10(255.0 * 255.0 * double(n) / se) : 99.0; }
+};
+
+/// PSNR of a perfect bake of one surface (a map (s, t) -> 3D point of a planar surface frame,
+/// inside `poly` in (s, t)): texels of size `texel` on a grid of random phase, each the true
+/// colour at its centre rounded to 8 bits, looked up bilinearly at `samples` uniform points
+/// (the only texels needed are the 4 around each sample, so no image is built).
+Psnr perfect_bake(const owt::synth::ColourFn& fn, const std::function<Vec3(double, double)>& at,
+                  const std::vector<owt::synth::P2>& poly, double texel, std::size_t samples, owt::synth::Rng& rng) {
+  double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+  for (const auto& q : poly) x0 = std::min(x0, q[0]), y0 = std::min(y0, q[1]), x1 = std::max(x1, q[0]), y1 = std::max(y1, q[1]);
+  const double ps = rng.uniform(0, texel), pt = rng.uniform(0, texel);
+  auto texel_colour = [&](int64_t i, int64_t j) {
+    auto c = fn.eval(at(ps + (double(i) + 0.5) * texel, pt + (double(j) + 0.5) * texel));
+    for (double& v : c) v = std::lround(std::clamp(v, 0.0, 1.0) * 255.0) / 255.0;
+    return c;
+  };
+  Psnr out;
+  for (std::size_t k = 0; k < samples * 20 && out.n < 3 * samples; ++k) {
+    const double s = rng.uniform(x0, x1), t = rng.uniform(y0, y1);
+    if (!owt::synth::point_in_polygon(poly, s, t)) continue;
+    const double fx = (s - ps) / texel - 0.5, fy = (t - pt) / texel - 0.5;
+    const int64_t i = int64_t(std::floor(fx)), j = int64_t(std::floor(fy));
+    const double ax = fx - double(i), ay = fy - double(j);
+    const auto c00 = texel_colour(i, j), c10 = texel_colour(i + 1, j), c01 = texel_colour(i, j + 1), c11 = texel_colour(i + 1, j + 1);
+    std::array<double, 3> c;
+    for (int q = 0; q < 3; ++q)
+      c[q] = (1 - ay) * ((1 - ax) * c00[q] + ax * c10[q]) + ay * ((1 - ax) * c01[q] + ax * c11[q]);
+    out.add(c, fn.eval(at(s, t)));
+  }
+  return out;
+}
+
+struct Ceiling {
+  Psnr ground, wall, roof, building;
+};
+
+/// The perfect-bake ceiling of a scene: every wall and roof (samples ∝ area, floors are never
+/// seen) and a 24 m square of ground around the domain centre (roads included when they cross it).
+Ceiling scene_ceiling(const owt::synth::Scene& sc, double texel, double samples_per_m2, uint64_t seed) {
+  owt::synth::Rng rng(seed);
+  Ceiling c;
+  for (const auto& b : sc.buildings)
+    for (const auto& f : b.faces) {
+      if (f.type == owt::synth::FaceType::floor) continue;
+      std::vector<owt::synth::P2> poly;
+      for (int v : f.loop) poly.push_back({owt::dot(b.verts[v] - f.origin, f.u), owt::dot(b.verts[v] - f.origin, f.v)});
+      auto at = [&](double s, double t) { return f.origin + f.u * s + f.v * t; };
+      const Psnr p = perfect_bake(f.colour, at, poly, texel, std::size_t(f.area * samples_per_m2) + 10, rng);
+      (f.type == owt::synth::FaceType::wall ? c.wall : c.roof).add(p);
+      c.building.add(p);
+    }
+  const double cx = 0.5 * sc.size_x, cy = 0.5 * sc.size_y;
+  std::vector<owt::synth::P2> square{{cx - 12, cy - 12}, {cx + 12, cy - 12}, {cx + 12, cy + 12}, {cx - 12, cy + 12}};
+  c.ground = perfect_bake(sc.ground_colour, [](double x, double y) { return Vec3{x, y, 0}; }, square, texel,
+                          std::size_t(576 * samples_per_m2), rng);
+  return c;
+}
+
+TEST(SynthQuality, PerfectBakeCeilingIsMeasurable) {
+  // Issue 6: "a perfect bake of the true model at 2 cm texels scores 27-34 dB on these sharp
+  // brick-and-window patterns". The synth patterns are calibrated to that (docs/synth.md).
+  Psnr all;
+  for (uint64_t seed : {1, 2, 3, 4}) {
+    const auto sc = owt::synth::make_scene(seed, owt::synth::get_preset("easy"));
+    const Ceiling c2 = scene_ceiling(sc, 0.02, 20, seed), c5 = scene_ceiling(sc, 0.05, 20, seed);
+    std::printf("seed %llu perfect bake PSNR at 2 cm: walls %.1f roofs %.1f building %.1f ground %.1f dB; at 5 cm: building %.1f ground %.1f dB\n",
+                static_cast<unsigned long long>(seed), c2.wall.db(), c2.roof.db(), c2.building.db(), c2.ground.db(),
+                c5.building.db(), c5.ground.db());
+    EXPECT_GE(c2.building.db(), 27.0) << seed;
+    EXPECT_LE(c2.building.db(), 34.0) << seed;
+    EXPECT_GE(c2.wall.db(), 25.0) << seed;
+    EXPECT_GE(c2.roof.db(), 25.0) << seed;
+    EXPECT_GE(c2.ground.db(), 27.0) << seed;
+    // sharp, not blurred: coarser texels lose clearly
+    EXPECT_LT(c5.building.db(), c2.building.db() - 3.0) << seed;
+    all.add(c2.building);
+  }
+  std::printf("perfect bake PSNR at 2 cm over 4 easy scenes: %.1f dB\n", all.db());
 }
 
 TEST(SynthPresets, FaceBudgetsOfLargerPresets) {

@@ -2,6 +2,7 @@
 /// `owtbuild eval`: quality measures of docs/quality.md against a truth folder
 /// (truth/truth.json "owtbuild-eval-truth/1", as written by owtbuild synth and by independent
 /// generators).
+#include <owt/image.hpp>
 #include <owt/polygon.hpp>
 #include <owt/soup.hpp>
 
@@ -9,7 +10,9 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace owt {
@@ -50,7 +53,9 @@ struct SegmentationParams {
 
 struct EvalParams {
   std::string truth_dir;      ///< folder holding truth/truth.json (or the truth folder itself)
-  std::string what = "auto";  ///< "remesh", "segment", "lod", or "auto" (from the result file)
+  /// "remesh", "segment", "lod", "texture" (a retextured mesh, or the textured.obj of a run
+  /// folder: remesh measures + texture), or "auto" (from the result, see docs/quality.md)
+  std::string what = "auto";
   DistanceParams distance;
   SegmentationParams segmentation;  ///< (extension) ground / plane segmentation tolerances
 };
@@ -88,6 +93,7 @@ struct Truth {
   bool has_domain = false;
   std::string terrain_mesh;             ///< absolute path, may be empty
   std::string terrain_visible_mesh;     ///< absolute path, may be empty
+  nlohmann::json terrain_color;         ///< terrain.color ({"fn", "params"}), null when absent
   std::vector<TrueBuilding> buildings;
 };
 
@@ -151,6 +157,62 @@ struct PlaneSegmentationStats {
 /// one when several); overlap(true face, segment) = area of such result faces of that segment.
 PlaneSegmentationStats plane_segmentation(const TriangleSoup& result, const std::vector<int32_t>& segment,
                                           const Truth& truth, const SegmentationParams& params = {});
+
+// ---------------------------------------------------------------------------------------------
+// Texture measures (docs/quality.md "Texture")
+
+using ColourFunction = std::function<std::array<float, 3>(const Vec3&)>;
+
+/// True surfaces with a colour function per triangle (the truth side of the texture measures).
+struct ColouredSurface {
+  TriangleSoup soup;                  ///< true surfaces, triangulated
+  std::vector<uint32_t> face_fn;      ///< per triangle of `soup`: index into `fns`
+  std::vector<ColourFunction> fns;    ///< RGB in [0,1] at a point of the surface
+  std::vector<std::string> fn_class;  ///< per fn: "ground", "wall", "roof" or "floor"
+};
+
+/// The coloured true visible surface of a truth: visible terrain (terrain.color) + every wall and
+/// roof (faces[].color), colour functions evaluated by owt::synth_colour_function. Throws
+/// UsageError, saying which function, when one is missing or not one this project can evaluate
+/// (e.g. another generator's "wall"): such a truth's texture is not measurable.
+ColouredSurface true_coloured_surface(const Truth& truth);
+/// All faces of one building (floor included), coloured. Throws UsageError as above.
+ColouredSurface true_coloured_building(const TrueBuilding& building);
+
+struct TextureEvalParams {
+  double samples_per_m2 = 50;         ///< area-uniform sample density on the textured mesh
+  std::size_t max_samples = 2000000;  ///< density is lowered to fit
+  uint64_t seed = 1;
+  /// Samples farther than this from every true surface (floaters, trees, excess geometry) are
+  /// not scored: their true colour is undefined (m). Infinity scores every sample.
+  double max_distance = 0.25;
+  std::array<uint8_t, 3> background{0, 0, 0};  ///< texel colour of "no texture" (bake background)
+  int threads = 0;
+};
+
+struct TextureStats {
+  double psnr = 0;   ///< dB, RGB, 8-bit scale, over covered scored samples (99 when exact)
+  double mae = 0;    ///< mean absolute error per channel (0..255)
+  double coverage = 0;  ///< covered / scored samples
+  std::size_t samples = 0;  ///< all samples
+  std::size_t scored = 0;   ///< within max_distance of the truth
+  std::size_t covered = 0;  ///< scored samples whose texture is not background
+};
+
+struct TextureQuality {
+  /// Every class but "floor" (the bottom of a solid is never seen; its samples are in `classes`).
+  TextureStats all;
+  /// The same per class of the nearest true surface (fn_class), e.g. {"ground", stats}.
+  std::vector<std::pair<std::string, TextureStats>> classes;
+};
+
+/// Texture PSNR / MAE / coverage of a textured mesh (corner UVs + decoded `textures` per material,
+/// see owt::load_textures) against the true colour at the nearest point of `truth`: area-uniform
+/// deterministic stratified samples, model colour by owt::sample_texture (bilinear). A sample is
+/// covered when its face has a decoded texture and its colour is not exactly `background`.
+/// Throws UsageError on bad parameters.
+TextureQuality texture_quality(const TriangleSoup& textured, const std::vector<Image>& textures,
+                               const ColouredSurface& truth, const TextureEvalParams& params = {});
 
 /// Number of planar regions of a mesh: triangles joined across shared edges (vertices welded by
 /// position) when their planes agree within `angle_deg` and `offset` metres.

@@ -16,6 +16,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 
 namespace owt {
@@ -46,5 +47,9 @@ SynthSummary write_synth_inset(const std::string& dir, const SynthParams& params
 /// (the value written to the 8-bit atlas is round(255 * c)). Throws UsageError for an unknown
 /// fn or missing parameters (e.g. the functions of another generator).
 std::array<float, 3> synth_true_colour(const nlohmann::json& colour, const Vec3& p);
+
+/// The same colour function parsed once (for millions of evaluations): throws UsageError like
+/// synth_true_colour when `colour` is not one of synth's functions.
+std::function<std::array<float, 3>(const Vec3&)> synth_colour_function(const nlohmann::json& colour);
 
 }  // namespace owt

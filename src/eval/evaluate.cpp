@@ -77,10 +77,6 @@ void surface_measures(const TriangleSoup& result, const TriangleSoup& truth_surf
   out["distance"] = distance_json(d, "result", "truth");
   const double ra = result.area(), ta = truth_surface.area();
   out["area"] = {{"result_m2", num(ra)}, {"truth_m2", num(ta)}, {"ratio", num(ta > 0 ? ra / ta : NAN)}};
-  // Extension point for texture measures (PSNR / MAE / coverage, CONTRACT "Quality measures"):
-  // they need, per truth sample, the nearest result point and face (eval_detail::NearestTriangle
-  // ::nearest gives both), its UV from the face's corner UVs, and the true colour function of
-  // truth.json at the sample. They plug in here as out["texture"].
 }
 
 nlohmann::json ground_json(const GroundSegmentationStats& g) {
@@ -111,6 +107,58 @@ nlohmann::json plane_json(const PlaneSegmentationStats& p) {
           {"faces", faces}};
 }
 
+nlohmann::json texture_stats_json(const TextureStats& s) {
+  return {{"psnr_db", s.covered ? num(s.psnr) : nlohmann::json(nullptr)},
+          {"mae", s.covered ? num(s.mae) : nlohmann::json(nullptr)},
+          {"coverage", s.scored ? num(s.coverage) : nlohmann::json(nullptr)},
+          {"samples", s.samples},
+          {"scored", s.scored},
+          {"covered", s.covered}};
+}
+
+TextureEvalParams texture_params(const EvalParams& params) {
+  TextureEvalParams tp;
+  tp.samples_per_m2 = params.distance.samples_per_m2;
+  tp.max_samples = params.distance.max_samples;
+  tp.seed = params.distance.seed;
+  tp.threads = params.distance.threads;
+  return tp;
+}
+
+/// Texture measures of a textured mesh against coloured true surfaces (docs/quality.md
+/// "Texture"). When the truth's colour functions cannot be evaluated (another generator's) or
+/// the mesh has no texture: {"measurable": false, "reason": ...} and a warning.
+nlohmann::json texture_json(const TriangleSoup& mesh, const std::function<ColouredSurface()>& make_truth,
+                            const TextureEvalParams& tp, std::vector<std::string>& warnings) {
+  auto not_measurable = [&](const std::string& reason) {
+    warnings.push_back("texture: " + reason);
+    return nlohmann::json{{"measurable", false}, {"reason", reason}};
+  };
+  if (!mesh.has_uvs()) return not_measurable("the mesh has no texture coordinates");
+  std::vector<Image> textures;
+  try {
+    textures = load_textures(mesh);
+  } catch (const std::exception& e) {
+    return not_measurable(std::string("its textures cannot be read: ") + e.what());
+  }
+  if (std::none_of(textures.begin(), textures.end(), [](const Image& i) { return !i.empty(); }))
+    return not_measurable("the mesh has no texture image");
+  ColouredSurface truth;
+  try {
+    truth = make_truth();
+  } catch (const UsageError& e) {
+    return not_measurable(e.what());
+  }
+  const TextureQuality q = texture_quality(mesh, textures, truth, tp);
+  nlohmann::json out = texture_stats_json(q.all);
+  out["measurable"] = true;
+  out["max_distance"] = num(tp.max_distance);
+  nlohmann::json classes = nlohmann::json::object();
+  for (const auto& [name, st] : q.classes) classes[name] = texture_stats_json(st);
+  out["classes"] = classes;
+  return out;
+}
+
 TriangleSoup read_mesh(const std::string& path, std::vector<std::string>& warnings) {
   IngestParams ip;
   ip.check_textures = false;
@@ -120,9 +168,10 @@ TriangleSoup read_mesh(const std::string& path, std::vector<std::string>& warnin
 }
 
 nlohmann::json evaluate_surface(const std::string& path, TriangleSoup soup, const PlyMesh* ply, bool segment,
-                                const Truth& truth, const EvalParams& params) {
+                                bool texture, const Truth& truth, const EvalParams& params,
+                                std::vector<std::string>& warnings) {
   nlohmann::json out;
-  out["what"] = segment ? "segment" : "remesh";
+  out["what"] = segment ? "segment" : texture ? "texture" : "remesh";
   std::vector<int32_t> label, seg;
   std::vector<std::vector<int32_t>*> props;
   bool has_segment = false;
@@ -148,6 +197,7 @@ nlohmann::json evaluate_surface(const std::string& path, TriangleSoup soup, cons
   append_soup(visible, buildings);
   if (visible.num_faces() == 0) throw InputError(truth.dir, "the truth has neither terrain nor building walls/roofs");
   surface_measures(soup, visible, params, out);
+  if (texture) out["texture"] = texture_json(soup, [&] { return true_coloured_surface(truth); }, texture_params(params), warnings);
   if (segment) {
     out["ground_segmentation"] = ground_json(ground_segmentation(soup, label, buildings, terrain, params.segmentation));
     if (has_segment)
@@ -165,43 +215,6 @@ std::string model_file(const fs::path& dir) {
     if (fs::is_regular_file(dir / name, ec)) return (dir / name).string();
   }
   return {};
-}
-
-/// Texture PSNR / MAE / coverage of a textured model against the true colour function of the
-/// building's faces (truth.json `color`, evaluated by owt::synth_true_colour): each sample takes
-/// the colour of the nearest true face. Null (with a warning) when the truth's colour functions
-/// are not ones this project can evaluate (another generator's).
-nlohmann::json model_texture_json(const TriangleSoup& model, const TrueBuilding& building, const EvalParams& params,
-                                  std::vector<std::string>& warnings) {
-  TriangleSoup faces;
-  std::vector<std::size_t> face_of;  // triangle -> index into building.faces
-  for (std::size_t k = 0; k < building.faces.size(); ++k) {
-    const std::size_t n = triangulate_polygon(building.faces[k].polygon, faces);
-    face_of.insert(face_of.end(), n, k);
-    if (building.faces[k].color.is_null()) {
-      warnings.push_back("texture: truth face " + std::to_string(building.faces[k].id) + " has no colour function");
-      return nullptr;
-    }
-  }
-  if (faces.triangles.empty()) return nullptr;
-  const eval_detail::NearestTriangle nearest(faces);
-  std::vector<Image> textures;
-  try {
-    textures = load_textures(model);
-    const Vec3 probe = faces.positions[0];
-    synth_true_colour(building.faces[face_of[0]].color, probe);  // can this truth be evaluated?
-  } catch (const std::exception& e) {
-    warnings.push_back(std::string("texture: not measured: ") + e.what());
-    return nullptr;
-  }
-  auto truth_colour = [&](const Vec3& p, std::size_t) {
-    const auto hit = nearest.nearest(p);
-    return synth_true_colour(building.faces[face_of[hit.face]].color, hit.point);
-  };
-  const std::size_t count = std::min<std::size_t>(
-      params.distance.max_samples, std::max<std::size_t>(1000, std::size_t(model.area() * params.distance.samples_per_m2)));
-  const TextureScore s = texture_score(model, textures, truth_colour, count, params.distance.seed);
-  return {{"psnr_db", num(s.psnr)}, {"mae", num(s.mae)}, {"coverage", num(s.coverage)}, {"samples", s.samples}};
 }
 
 nlohmann::json evaluate_lod(const std::string& path, const Truth& truth, const EvalParams& params,
@@ -263,7 +276,13 @@ nlohmann::json evaluate_lod(const std::string& path, const Truth& truth, const E
     jb["true_polygons"] = truth.buildings[best].faces.size();
     jb["area_m2"] = num(model.area());
     jb["true_area_m2"] = num(solids[best].area());
-    if (model.has_uvs()) jb["texture"] = model_texture_json(model, truth.buildings[best], params, warnings);
+    if (model.has_uvs()) {
+      // Every model sample is scored against its matched building (a model may deviate from it).
+      TextureEvalParams tp = texture_params(params);
+      tp.max_distance = std::numeric_limits<double>::infinity();
+      const TrueBuilding& tb = truth.buildings[best];
+      jb["texture"] = texture_json(model, [&] { return true_coloured_building(tb); }, tp, warnings);
+    }
     sum_rms += d.both.rms;
     max_h = std::max(max_h, std::max(d.a_to_b.max, d.b_to_a.max));
     ++evaluated;
@@ -284,31 +303,73 @@ nlohmann::json evaluate_lod(const std::string& path, const Truth& truth, const E
 
 }  // namespace
 
+/// The retextured patch of a run folder: textured.obj, else textured.glb; empty when none.
+std::string textured_file(const fs::path& dir) {
+  for (const char* name : {"textured.obj", "textured.glb"}) {
+    std::error_code ec;
+    if (fs::is_regular_file(dir / name, ec)) return (dir / name).string();
+  }
+  return {};
+}
+
+/// True when a mesh file carries texture coordinates and at least one textured material.
+bool is_textured(const TriangleSoup& soup) {
+  return soup.has_uvs() && std::any_of(soup.materials.begin(), soup.materials.end(), [](const Material& m) { return m.textured(); });
+}
+
 nlohmann::json evaluate(const std::string& result_path, const EvalParams& params) {
   const std::string& what = params.what;
-  if (what != "auto" && what != "remesh" && what != "segment" && what != "lod")
-    throw UsageError("eval: unknown measure set '" + what + "' (use auto, remesh, segment or lod)");
+  if (what != "auto" && what != "remesh" && what != "segment" && what != "lod" && what != "texture")
+    throw UsageError("eval: unknown measure set '" + what + "' (use auto, remesh, segment, lod or texture)");
   std::error_code ec;
   if (!fs::exists(result_path, ec)) throw InputError(result_path, "no such file or directory");
   const Truth truth = read_truth(params.truth_dir);
   const bool is_dir = fs::is_directory(result_path, ec);
   nlohmann::json out;
   std::vector<std::string> warnings;
-  if (what == "lod" || (what == "auto" && is_dir)) {
-    if (!is_dir) throw UsageError("eval: 'lod' needs a run output folder, got the file " + result_path);
+  std::string mesh_path = result_path;
+  if (is_dir && what == "texture") {
+    mesh_path = textured_file(result_path);
+    if (mesh_path.empty()) throw InputError(result_path, "no textured.obj or textured.glb (expected a run or texture output folder)");
+  }
+  const bool folder_lod = is_dir && (what == "lod" || (what == "auto" && fs::is_directory(fs::path(result_path) / "buildings", ec)));
+  if (folder_lod) {
     out = evaluate_lod(result_path, truth, params, warnings);
+    // A run folder also holds the retextured remeshed patch: its texture measures (no distances;
+    // `--what texture` gives those too).
+    const std::string patch = what == "auto" ? textured_file(result_path) : std::string();
+    if (!patch.empty()) {
+      TriangleSoup soup = read_mesh(patch, warnings);
+      crop_to_domain(truth, soup, {});
+      nlohmann::json tj = texture_json(soup, [&] { return true_coloured_surface(truth); }, texture_params(params), warnings);
+      tj["file"] = patch;
+      out["textured_patch"] = tj;
+    }
+  } else if (is_dir && what != "texture") {
+    if (what == "auto") {
+      mesh_path = textured_file(result_path);
+      if (mesh_path.empty())
+        throw InputError(result_path, "neither buildings/ nor textured.obj (expected a run or texture output folder)");
+      out = evaluate_surface(mesh_path, read_mesh(mesh_path, warnings), nullptr, false, true, truth, params, warnings);
+    } else {
+      throw UsageError("eval: '" + what + "' needs a mesh file, got the folder " + result_path);
+    }
   } else {
-    if (is_dir) throw UsageError("eval: '" + what + "' needs a mesh file, got the folder " + result_path);
-    if (lower_ext(result_path) == ".ply") {
-      PlyMesh ply = read_ply(result_path, &warnings);
+    if (!is_dir && what == "lod") throw UsageError("eval: 'lod' needs a run output folder, got the file " + result_path);
+    if (lower_ext(mesh_path) == ".ply") {
+      PlyMesh ply = read_ply(mesh_path, &warnings);
       const bool segment = what == "segment" || (what == "auto" && find_property(ply, "label"));
       TriangleSoup soup = std::move(ply.soup);
-      out = evaluate_surface(result_path, std::move(soup), &ply, segment, truth, params);
+      const bool texture = what == "texture" || (what == "auto" && !segment && is_textured(soup));
+      out = evaluate_surface(mesh_path, std::move(soup), &ply, segment, texture, truth, params, warnings);
     } else {
-      if (what == "segment") throw InputError(result_path, "a segmented result must be a PLY with a 'label' face property");
-      out = evaluate_surface(result_path, read_mesh(result_path, warnings), nullptr, false, truth, params);
+      if (what == "segment") throw InputError(mesh_path, "a segmented result must be a PLY with a 'label' face property");
+      TriangleSoup soup = read_mesh(mesh_path, warnings);
+      const bool texture = what == "texture" || (what == "auto" && is_textured(soup));
+      out = evaluate_surface(mesh_path, std::move(soup), nullptr, false, texture, truth, params, warnings);
     }
   }
+  if (mesh_path != result_path) out["mesh"] = mesh_path;
   out["warnings"] = warnings;
   out["result"] = result_path;
   out["truth"] = truth.dir;

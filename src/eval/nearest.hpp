@@ -1,7 +1,7 @@
 #pragma once
 /// Internal to src/eval: nearest-triangle queries on a soup (CGAL AABB tree behind a pimpl, so
-/// CGAL stays inside distance.cpp). Also the place where texture measures will get the surface
-/// point and face of each sample (closest point + face index, see docs/quality.md).
+/// CGAL stays inside distance.cpp). The texture measures (texture.cpp) take the true surface point
+/// and face of each sample from it (closest point + face index, see docs/quality.md).
 #include <owt/soup.hpp>
 
 #include <cstddef>

@@ -77,6 +77,7 @@ Truth read_truth(const std::string& truth_dir) {
   if (j.contains("terrain") && j["terrain"].is_object()) {
     t.terrain_mesh = resolve_mesh(j["terrain"], "mesh", t.dir, file);
     t.terrain_visible_mesh = resolve_mesh(j["terrain"], "visible_mesh", t.dir, file);
+    if (j["terrain"].contains("color")) t.terrain_color = j["terrain"]["color"];
   }
   if (j.contains("buildings")) {
     if (!j["buildings"].is_array()) throw InputError(file, "buildings must be an array");

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 namespace owt::synth {
 
@@ -55,8 +56,8 @@ C3 brick_colour(const ColourFn& f, const Vec3& p) {
         double wt = tf - f.sill;
         if (ws < frame || ws > f.win_w - frame || wt < frame || wt > f.win_h - frame ||
             std::fabs(ws - 0.5 * f.win_w) < 0.5 * frame)
-          return {0.92, 0.92, 0.9};  // white frame and mullion
-        double g = 0.15 + 0.2 * (wt / f.win_h);
+          return {0.86, 0.86, 0.84};  // white frame and mullion
+        double g = 0.25 + 0.2 * (wt / f.win_h);
         return {g * 0.8, g * 0.95, g * 1.2};  // glass, brighter towards the top
       }
     }
@@ -253,6 +254,14 @@ namespace owt {
 std::array<float, 3> synth_true_colour(const nlohmann::json& colour, const Vec3& p) {
   auto c = synth::ColourFn::from_json(colour).eval(p);
   return {float(c[0]), float(c[1]), float(c[2])};
+}
+
+std::function<std::array<float, 3>(const Vec3&)> synth_colour_function(const nlohmann::json& colour) {
+  auto f = std::make_shared<const synth::ColourFn>(synth::ColourFn::from_json(colour));
+  return [f](const Vec3& p) {
+    auto c = f->eval(p);
+    return std::array<float, 3>{float(c[0]), float(c[1]), float(c[2])};
+  };
 }
 
 }  // namespace owt

@@ -211,6 +211,12 @@ void add_face(Building& b, std::vector<int> loop, FaceType type, const Vec3& loc
   b.faces.push_back(std::move(f));
 }
 
+// Wall pattern calibration (docs/synth.md "Calibration"): a perfect bake at 2 cm texels scores
+// 28-32 dB on walls, like the reference generator's patterns (issue 6).
+constexpr double kJoint = 0.03;  ///< mortar joint width (m): 1.5 texels at 2 cm
+constexpr double kMortarBlend = 0.4;
+constexpr std::array<double, 3> kLightMortar{0.80, 0.78, 0.74};
+
 struct Style {
   std::array<double, 3> wall, mortar, roof;
   double block_w, block_h, win_pitch;
@@ -230,7 +236,7 @@ void assign_colours(Building& b, const Style& st) {
       c.color2 = st.mortar;
       c.block_w = st.block_w;
       c.block_h = st.block_h;
-      c.joint = 0.018;
+      c.joint = kJoint;
       c.win_pitch = st.win_pitch;
       double len = norm(b.verts[f.loop[1]] - b.verts[f.loop[0]]);
       c.length = len;
@@ -528,10 +534,12 @@ Scene make_scene(uint64_t seed, const Preset& preset) {
       const std::array<std::array<double, 3>, 4> walls = {{{0.62, 0.30, 0.22}, {0.72, 0.42, 0.30}, {0.84, 0.80, 0.70}, {0.55, 0.36, 0.28}}};
       const std::array<std::array<double, 3>, 4> roofs = {{{0.55, 0.22, 0.16}, {0.32, 0.32, 0.34}, {0.45, 0.28, 0.2}, {0.6, 0.6, 0.58}}};
       st.wall = walls[br.range(0, 3)];
-      st.mortar = {0.80, 0.78, 0.74};
+      // Mortar: the wall colour 40 % of the way to light grey (a recessed joint, visible but not
+      // white), so that a 2 cm bake resolves the pattern (docs/synth.md "Calibration").
+      for (int k = 0; k < 3; ++k) st.mortar[k] = st.wall[k] + kMortarBlend * (kLightMortar[k] - st.wall[k]);
       st.roof = roofs[br.range(0, 3)];
-      st.block_w = br.uniform(0.24, 0.32);
-      st.block_h = br.uniform(0.08, 0.11);
+      st.block_w = br.uniform(0.45, 0.60);  // large-format blocks (see docs/synth.md "Calibration")
+      st.block_h = br.uniform(0.22, 0.30);
       st.win_pitch = br.uniform(2.4, 3.4);
       assign_colours(bd, st);
       Pad pad;

@@ -312,6 +312,27 @@ TEST(Remesh, BoxBuildingOnGround) {
   std::printf("building: faces %zu rms %.4f p95 %.4f area ratio %.4f\n", r.faces, rms, p95, ratio);
 }
 
+// The exact band and OpenVDB's meshToVolume band hold the same distances: the remeshed surfaces
+// agree up to float rounding at a handful of crossings.
+TEST(Remesh, ExactBandMatchesOpenVdbBand) {
+  TriangleSoup s = building_scene(false);
+  owt::RemeshParams p;
+  p.voxel_size = 0.1;
+  owt::RemeshResult exact = owt::remesh(s, p);
+  p.band = owt::BandMethod::openvdb;
+  owt::RemeshResult vdb = owt::remesh(s, p);
+  expect_clean(exact, "exact band");
+  expect_clean(vdb, "openvdb band");
+  // meshToVolume's distances away from the faces it rasterised are not all exact, so a few
+  // voxels near the band limit fall on the other side of it.
+  EXPECT_NEAR(double(exact.signed_voxels) / double(vdb.signed_voxels), 1.0, 0.02);
+  EXPECT_GT(vdb.band_voxels, exact.band_voxels);  // VDB's band is wider than what the sign needs
+  const double df = std::fabs(double(exact.faces) - double(vdb.faces));
+  EXPECT_LE(df, 0.001 * double(vdb.faces));
+  const double ae = area(owt::soup_from_mesh(exact.mesh)), av = area(owt::soup_from_mesh(vdb.mesh));
+  EXPECT_NEAR(ae / av, 1.0, 1e-3);
+}
+
 TEST(Remesh, FloatersAndSinkersAreDropped) {
   TriangleSoup s = building_scene(true);
   owt::RemeshResult r = owt::remesh(s, {});

@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
   // remesh
   auto* rem = app.add_subcommand("remesh", "ingest + open-surface voxel remesh + keep the largest component");
   owt::RemeshParams remesh_params;
-  std::string rem_input, rem_out, rem_aoi, max_memory, sign_method = "plane_vote";
+  std::string rem_input, rem_out, rem_aoi, max_memory, sign_method = "plane_vote", band_method = "exact";
   rem->add_option("input", rem_input, "production folder, metadata.xml or mesh file")->required();
   rem->add_option("-o,--output", rem_out, "output .ply")->required();
   auto add_remesh_flags = [&](CLI::App* cmd) {
@@ -117,6 +117,8 @@ int main(int argc, char** argv) {
     cmd->add_option("--max-memory", max_memory, "memory budget, e.g. 8G (default: 75% of RAM)");
     cmd->add_option("--sign", sign_method, "sign estimator: plane_vote | winding_number")
         ->check(CLI::IsMember({"plane_vote", "winding_number"}));
+    cmd->add_option("--band", band_method, "unsigned distance band: exact (default) | openvdb (meshToVolume)")
+        ->check(CLI::IsMember({"exact", "openvdb"}));
     cmd->add_option("--keep-components-above", remesh_params.keep_components_above,
                     "also keep components with more faces than this (default 0: largest only)");
   };
@@ -217,6 +219,7 @@ int main(int argc, char** argv) {
     }
     remesh_params.threads = common.threads;
     remesh_params.sign = sign_method == "winding_number" ? owt::SignMethod::winding_number : owt::SignMethod::plane_vote;
+    remesh_params.band = band_method == "openvdb" ? owt::BandMethod::openvdb : owt::BandMethod::exact;
     if (!max_memory.empty()) remesh_params.max_memory_bytes = owt::parse_memory_size(max_memory);
     if (*rem) {
       owt::RunReport report;

@@ -2,7 +2,8 @@
 /// Remeshing (`owtbuild remesh`): turns the raw, open, overlapping, partly flipped triangle soup
 /// into one clean, single-sided, manifold surface (see docs/remesh.md).
 ///
-///  1. unsigned distance narrow band (OpenVDB) over the soup at `voxel_size`;
+///  1. unsigned distance narrow band over the soup at `voxel_size` (exact point-triangle
+///     distances per 8^3 leaf, or OpenVDB's meshToVolume), stored in sparse OpenVDB grids;
 ///  2. a sign per band voxel that survives flipped faces and duplicate overlapping sheets;
 ///  3. single-sided marching cubes on the sparse band, triangles only where the zero crossing
 ///     is backed by input surface (unsigned distance at the crossing <= surface_gate voxels);
@@ -27,10 +28,20 @@ enum class SignMethod {
   winding_number,
 };
 
+enum class BandMethod {
+  /// Own rasterisation: per 8^3 leaf, exact point-triangle distances inside each face's box
+  /// grown by the band width, pruned by plane and box lower bounds. Only the voxels the sign
+  /// step needs are computed. Same distances as `openvdb`, several times faster.
+  exact,
+  /// openvdb::tools::meshToVolume with UNSIGNED_DISTANCE_FIELD (kept for comparison).
+  openvdb,
+};
+
 struct RemeshParams {
   double voxel_size = 0.05;       ///< metres; must be > 0
   int sign_neighbours = 8;        ///< faces per voxel for plane_vote (>= 3)
   SignMethod sign = SignMethod::plane_vote;  ///< see docs/remesh.md for the comparison
+  BandMethod band = BandMethod::exact;       ///< how the unsigned distance band is computed
   /// Triangles are emitted only where the unsigned distance at every crossing of a cell's
   /// polygon is <= surface_gate * voxel_size (open rims end cleanly, nothing is invented).
   double surface_gate = 1.0;
@@ -48,7 +59,9 @@ struct RemeshParams {
 
 struct RemeshResult {
   SurfaceMesh mesh;
-  std::size_t band_voxels = 0;          ///< active voxels of the unsigned distance band
+  std::size_t band_voxels = 0;          ///< voxels of the unsigned distance band (openvdb: its
+                                        ///< whole narrow band; exact: the voxels within
+                                        ///< (surface_gate + 1) voxels, = signed_voxels)
   std::size_t signed_voxels = 0;        ///< voxels that received a sign (near the surface)
   std::size_t faces_before_cleanup = 0; ///< marching cubes triangles after gating
   std::size_t faces_gated = 0;          ///< marching cubes triangles refused by the gate

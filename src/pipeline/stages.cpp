@@ -27,6 +27,7 @@ SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, R
   StageReport& s = timer.report();
   s.counts = {{"voxel_size", params.voxel_size},
               {"sign_method", params.sign == SignMethod::plane_vote ? "plane_vote" : "winding_number"},
+              {"band_method", params.band == BandMethod::openvdb ? "openvdb" : "exact"},
               {"band_voxels", r.band_voxels},
               {"signed_voxels", r.signed_voxels},
               {"faces_before_cleanup", r.faces_before_cleanup},

@@ -1,7 +1,7 @@
 /// The OpenVDB part of remeshing (the only translation unit that includes OpenVDB):
 ///  1. the band: voxels within (surface_gate + 1) voxels of the centred soup with their exact
-///     unsigned distance (make_band, sign.cpp: per 8^3 leaf, point-triangle distances inside
-///     each face's grown box);
+///     unsigned distance (BandMethod::exact: make_band, sign.cpp, per 8^3 leaf point-triangle
+///     distances inside each face's grown box; BandMethod::openvdb: tools::meshToVolume);
 ///  2. the band voxels are handed, leaf by leaf, to the sign estimator (sign.cpp); signed values
 ///     and unsigned distances go into two sparse OpenVDB float grids of the same leaf topology;
 ///  3. single-sided marching cubes over the signed grid's leaf nodes with the generated tables
@@ -15,6 +15,7 @@
 #include <owt/error.hpp>
 
 #include <openvdb/openvdb.h>
+#include <openvdb/tools/MeshToVolume.h>
 #include <openvdb/tree/LeafManager.h>
 #include <owt/log.hpp>
 #include <tbb/parallel_for.h>
@@ -30,6 +31,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+struct SoupAdapter {
+  const CentredSoup& s;
+  double inv_h;
+  std::size_t polygonCount() const { return s.tris.size(); }
+  std::size_t pointCount() const { return s.pos.size(); }
+  std::size_t vertexCount(std::size_t) const { return 3; }
+  void getIndexSpacePoint(std::size_t n, std::size_t v, openvdb::Vec3d& pos) const {
+    const F3& p = s.pos[s.tris[n][v]];
+    pos = openvdb::Vec3d(p[0] * inv_h, p[1] * inv_h, p[2] * inv_h);
+  }
+};
+
 using FloatTree = openvdb::FloatTree;
 using Leaf = FloatTree::LeafNodeType;
 
@@ -41,6 +54,37 @@ struct CellOut {
   std::vector<std::pair<uint64_t, Vec3>> verts;
   std::size_t gated = 0;
 };
+
+/// The band from openvdb::tools::meshToVolume (UNSIGNED_DISTANCE_FIELD, half-width
+/// surface_gate + 1.5 voxels, >= 2): its voxels below `limit`, leaf by leaf.
+Band openvdb_band(const CentredSoup& soup, double h, float limit, const RemeshParams& params,
+                  RemeshResult& res) {
+  auto xform = openvdb::math::Transform::createLinearTransform(h);
+  SoupAdapter adapter{soup, 1.0 / h};
+  const float width = float(std::max(2.0, params.surface_gate + 1.5));
+  openvdb::FloatGrid::Ptr udf = openvdb::tools::meshToVolume<openvdb::FloatGrid>(
+      adapter, *xform, width, width, openvdb::tools::UNSIGNED_DISTANCE_FIELD);
+  res.band_voxels = udf->activeVoxelCount();
+  std::vector<const Leaf*> leaves;
+  udf->tree().getNodes(leaves);
+  std::sort(leaves.begin(), leaves.end(), [](const Leaf* a, const Leaf* b) { return a->origin() < b->origin(); });
+  Band band;
+  band.q.block_begin.push_back(0);
+  for (const Leaf* leaf : leaves) {
+    std::size_t before = band.q.points.size();
+    for (auto it = leaf->cbeginValueOn(); it; ++it) {
+      if (!(*it < limit)) continue;
+      const openvdb::Coord c = it.getCoord();
+      band.q.points.push_back({float(c.x() * h), float(c.y() * h), float(c.z() * h)});
+      band.q.udf.push_back(*it);
+      band.offset.push_back(uint16_t(it.pos()));
+    }
+    if (band.q.points.size() == before) continue;
+    band.leaf_origin.push_back({leaf->origin().x(), leaf->origin().y(), leaf->origin().z()});
+    band.q.block_begin.push_back(uint32_t(band.q.points.size()));
+  }
+  return band;
+}
 
 }  // namespace
 
@@ -54,9 +98,10 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
 
   // 1. the band: voxels within (gate + 1) voxels of the soup, with exact unsigned distances.
   auto t0 = Clock::now();
-  Band band = make_band(soup, h, sign_limit);
+  Band band = params.band == BandMethod::openvdb ? openvdb_band(soup, h, sign_limit, params, res)
+                                                 : make_band(soup, h, sign_limit);
+  if (params.band == BandMethod::exact) res.band_voxels = band.q.points.size();
   const std::size_t np = band.q.points.size();
-  res.band_voxels = np;
   if (np == 0) return out;
   openvdb::Coord bmin(INT32_MAX), bmax(INT32_MIN);
   for (const auto& o : band.leaf_origin) {

@@ -225,12 +225,21 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
         }
       }
     }
+    // Vertices repeat in up to four cells, mostly of the same leaf: dedupe them per leaf.
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      auto& vs = outs[l].verts;
+      std::sort(vs.begin(), vs.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      vs.erase(std::unique(vs.begin(), vs.end(), [](const auto& a, const auto& b) { return a.first == b.first; }),
+               vs.end());
+    }
     mc_progress.advance(r.size());
   });
   sg.reset();
   udf.reset();
 
-  // Shared vertices: sort by key, renumber.
+  // Shared vertices across leaves: sort the per-leaf unique vertices by key, renumber; each
+  // leaf maps its own (sorted) vertices to the global numbers, then its triangles' keys through
+  // its small local list.
   std::vector<std::size_t> toff(outs.size() + 1, 0), voff(outs.size() + 1, 0);
   for (std::size_t i = 0; i < outs.size(); ++i) {
     toff[i + 1] = toff[i] + outs[i].tris.size();
@@ -240,13 +249,12 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
   std::vector<std::pair<uint64_t, Vec3>> verts(voff.back());
   tbb::parallel_for(std::size_t(0), outs.size(), [&](std::size_t i) {
     std::copy(outs[i].verts.begin(), outs[i].verts.end(), verts.begin() + voff[i]);
-    outs[i].verts = {};
   });
   tbb::parallel_sort(verts.begin(), verts.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<uint64_t> vkeys;
-  vkeys.reserve(verts.size() / 3);
-  out.positions.reserve(verts.size() / 3);
+  vkeys.reserve(verts.size());
+  out.positions.reserve(verts.size());
   for (std::size_t i = 0; i < verts.size(); ++i)
     if (i == 0 || verts[i].first != verts[i - 1].first) {
       vkeys.push_back(verts[i].first);
@@ -254,13 +262,25 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
     }
   verts = {};
   out.tris.resize(toff.back());
-  tbb::parallel_for(std::size_t(0), outs.size(), [&](std::size_t i) {
-    for (std::size_t t = 0; t < outs[i].tris.size(); ++t) {
-      Tri& T = out.tris[toff[i] + t];
-      for (int k = 0; k < 3; ++k)
-        T[k] = uint32_t(std::lower_bound(vkeys.begin(), vkeys.end(), outs[i].tris[t][k]) - vkeys.begin());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, outs.size(), 16), [&](const auto& r) {
+    std::vector<uint32_t> global;
+    std::vector<uint64_t> local;
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const auto& vs = outs[i].verts;
+      local.resize(vs.size());
+      global.resize(vs.size());
+      for (std::size_t j = 0; j < vs.size(); ++j) {
+        local[j] = vs[j].first;
+        global[j] = uint32_t(std::lower_bound(vkeys.begin(), vkeys.end(), vs[j].first) - vkeys.begin());
+      }
+      for (std::size_t t = 0; t < outs[i].tris.size(); ++t) {
+        Tri& T = out.tris[toff[i] + t];
+        for (int k = 0; k < 3; ++k)
+          T[k] = global[std::size_t(std::lower_bound(local.begin(), local.end(), outs[i].tris[t][k]) - local.begin())];
+      }
+      outs[i].tris = {};
+      outs[i].verts = {};
     }
-    outs[i].tris = {};
   });
   res.seconds_mc = since(t0);
   return out;

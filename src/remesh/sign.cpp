@@ -206,7 +206,8 @@ struct Candidates {
 struct Knn {
   std::vector<std::pair<float, uint32_t>> best;
   std::vector<float> lb;
-  void run(const F3& p, const Candidates& C, int k, float max_d2) {
+  /// `start_d2` <= max_d2: a known upper bound of the k-th nearest squared distance (or max_d2).
+  void run(const F3& p, const Candidates& C, int k, float max_d2, float start_d2) {
     best.clear();
     const std::size_t n = C.size();
     lb.resize(n);
@@ -232,7 +233,7 @@ struct Knn {
         out[i] = dx * dx + dy * dy + dz * dz;
       }
     }
-    float worst = max_d2;
+    float worst = start_d2;
     for (std::size_t i = 0; i < n; ++i) {
       if (lb[i] >= worst) continue;
       float d2 = point_tri_dist2(p, C.a[i], C.b[i], C.c[i]);
@@ -357,8 +358,23 @@ void for_each_knn(const std::vector<FaceRec>& F, const FaceGrid& grid, const std
       C.clear();
       for (auto& o : order) C.add(F[o.second], o.second);
       const float maxd2 = R * R;
+      // Consecutive points are close: the k-th nearest distance of the previous point plus the
+      // distance between them bounds this point's (triangle inequality), which prunes the
+      // search from its first candidate on. Same neighbours as an unbounded search.
+      float prev_dk = -1;
+      F3 prev{0, 0, 0};
       for (uint32_t i = p0; i < p1; ++i) {
-        knn.run(pts[i], C, k, maxd2);
+        const F3& p = pts[i];
+        float start = maxd2;
+        if (prev_dk >= 0) {
+          const F3 d = sub(p, prev);
+          const float b = prev_dk + std::sqrt(dot3(d, d));
+          start = std::min(maxd2, b * b * 1.0001f + 1e-12f);
+        }
+        knn.run(p, C, k, maxd2, start);
+        if (int(knn.best.size()) < k && start < maxd2) knn.run(p, C, k, maxd2, maxd2);
+        prev = p;
+        prev_dk = int(knn.best.size()) == k ? std::sqrt(knn.best.back().first) : -1.f;
         fn(i, knn.best);
       }
     }

@@ -88,6 +88,8 @@ void BM_Bake(benchmark::State& state) {
   state.counters["texels"] = double(st.texels);
   state.counters["pages"] = double(s.pages.size());
   state.counters["coverage"] = st.coverage();
+  state.counters["bvh_s"] = st.seconds_bvh;
+  state.counters["dilate_s"] = st.seconds_dilate;
   state.counters["texels_per_s"] = benchmark::Counter(double(st.texels) * state.iterations(), benchmark::Counter::kIsRate);
 }
 

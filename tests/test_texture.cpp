@@ -448,3 +448,173 @@ TEST(TextureHelsinki, BakedColoursMatchTheSourceTexture) {
   EXPECT_GE(psnr, 25.0);
   EXPECT_LE(ae / double(n), 6.0);
 }
+
+namespace {
+
+/// A w x h m grid in the plane z = 0.3 x + 0.2 y (tilted), cells of `cell` metres, vertices
+/// displaced along z by a deterministic pseudo-random `noise` (metres; 0 = planar).
+TriangleSoup tilted_grid(double w, double h, double cell, double noise) {
+  TriangleSoup s;
+  const int nx = int(std::lround(w / cell)), ny = int(std::lround(h / cell));
+  uint64_t state = 12345;
+  auto rnd = [&state] {  // in [-1, 1]
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return double(state >> 11) / double(1ull << 53) * 2.0 - 1.0;
+  };
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) {
+      double x = i * cell, y = j * cell;
+      s.positions.push_back({x, y, 0.3 * x + 0.2 * y + noise * rnd()});
+    }
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      uint32_t a = uint32_t(j * (nx + 1) + i), b = a + 1, c = a + uint32_t(nx + 1), d = c + 1;
+      s.triangles.push_back({a, b, d});
+      s.triangles.push_back({a, d, c});
+    }
+  return s;
+}
+
+}  // namespace
+
+TEST(TextureLSCM, PlaneProjectionIsIsometricAndEqualsLscmUpToSimilarityOnAPlanarChart) {
+  TriangleSoup s = tilted_grid(2.0, 1.5, 0.1, 0.0);
+  std::vector<uint32_t> faces(s.num_faces());
+  for (uint32_t f = 0; f < faces.size(); ++f) faces[f] = f;
+  std::vector<uint32_t> weld(s.num_vertices());
+  for (uint32_t i = 0; i < weld.size(); ++i) weld[i] = i;
+  auto proj = tex::project_chart(s, weld, faces);
+  auto lscm = tex::lscm_chart(s, weld, faces);
+  ASSERT_EQ(proj.size(), 3 * faces.size());
+  ASSERT_EQ(lscm.size(), proj.size());
+  // Projection onto the chart's own plane: every edge keeps its length (zero stretch).
+  double max_err = 0;
+  for (std::size_t f = 0; f < faces.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      double l3 = norm(s.corner(f, (k + 1) % 3) - s.corner(f, k));
+      const auto &a = proj[3 * f + k], &b = proj[3 * f + (k + 1) % 3];
+      max_err = std::max(max_err, std::fabs(std::hypot(b[0] - a[0], b[1] - a[1]) / l3 - 1));
+    }
+  EXPECT_LT(max_err, 1e-9);
+  // LSCM = projection up to a similarity (possibly mirrored): least-squares fit of
+  // q = [a -b; b a] p + t (and of the mirrored form), residual relative to the chart size.
+  auto fit = [&](bool mirror) {
+    double sp[2] = {0, 0}, sq[2] = {0, 0};
+    const double n = double(proj.size());
+    for (std::size_t i = 0; i < proj.size(); ++i) {
+      double px = mirror ? -proj[i][0] : proj[i][0];
+      sp[0] += px, sp[1] += proj[i][1], sq[0] += lscm[i][0], sq[1] += lscm[i][1];
+    }
+    double num_a = 0, num_b = 0, den = 0;
+    for (std::size_t i = 0; i < proj.size(); ++i) {
+      double px = (mirror ? -proj[i][0] : proj[i][0]) - sp[0] / n, py = proj[i][1] - sp[1] / n;
+      double qx = lscm[i][0] - sq[0] / n, qy = lscm[i][1] - sq[1] / n;
+      num_a += px * qx + py * qy;
+      num_b += px * qy - py * qx;
+      den += px * px + py * py;
+    }
+    double a = num_a / den, b = num_b / den, worst = 0;
+    for (std::size_t i = 0; i < proj.size(); ++i) {
+      double px = (mirror ? -proj[i][0] : proj[i][0]) - sp[0] / n, py = proj[i][1] - sp[1] / n;
+      double qx = lscm[i][0] - sq[0] / n, qy = lscm[i][1] - sq[1] / n;
+      worst = std::max(worst, std::hypot(a * px - b * py - qx, b * px + a * py - qy));
+    }
+    return worst / (std::sqrt(a * a + b * b) * 2.5);  // relative to the chart diagonal
+  };
+  EXPECT_LT(std::min(fit(false), fit(true)), 1e-6);
+}
+
+TEST(TextureAtlas, VoxelNoiseIsNotReadAsDistortion) {
+  // A tilted 4 x 3 m plane of 5 cm cells whose vertices carry +-2 cm noise along z (faces tilt
+  // by up to ~40° against the plane, like marching-cubes faces on noisy photogrammetry). Per
+  // face the area stretch of any flattening is large; over 8-texel blocks it is not. The
+  // default (block) test keeps one chart without a solve; the per-face test splits it.
+  TriangleSoup s = tilted_grid(4.0, 3.0, 0.05, 0.02);
+  TextureParams p;
+  std::vector<std::array<int, 2>> sizes;
+  std::size_t charts = 0, splits = 0;
+  TriangleSoup uv = make_atlas_uvs(s, p, nullptr, &sizes, &charts, &splits);
+  EXPECT_EQ(charts, 1u);
+  EXPECT_EQ(splits, 0u);
+  TextureParams per_face = p;
+  per_face.stretch_block = 0;
+  std::size_t charts_pf = 0, splits_pf = 0;
+  std::vector<std::array<int, 2>> sizes_pf;
+  make_atlas_uvs(s, per_face, nullptr, &sizes_pf, &charts_pf, &splits_pf);
+  EXPECT_GT(splits_pf, 0u);
+  // The accepted single chart has no flipped triangle and the uniform texel density.
+  double texels = 0;
+  for (std::size_t f = 0; f < uv.num_faces(); ++f) {
+    const Vec2f* t = &uv.corner_uvs[3 * f];
+    double a = 0.5 * ((t[1].u - t[0].u) * (t[2].v - t[0].v) - (t[2].u - t[0].u) * (t[1].v - t[0].v));
+    EXPECT_GT(a, 0.0) << "face " << f;
+    texels += a * sizes[0][0] * sizes[0][1];
+  }
+  EXPECT_NEAR(texels / (s.area() / (p.texel_size * p.texel_size)), 1.0, 0.02);
+}
+
+TEST(TextureAtlas, LargeCurvedChartsAreSplitBeforeSolving) {
+  // A 120° cylinder sector (radius 2 m, 3 m long): its plane projection fails the stretch test,
+  // and with max_chart_faces below its face count it is split without an LSCM solve of the
+  // whole; the pieces are accepted (no flips) and keep the texel density.
+  TriangleSoup s;
+  const int na = 60, nl = 30;
+  for (int j = 0; j <= nl; ++j)
+    for (int i = 0; i <= na; ++i) {
+      double a = (-60.0 + 120.0 * i / na) * M_PI / 180.0;
+      s.positions.push_back({2.0 * std::sin(a), 3.0 * j / nl, 2.0 * std::cos(a)});
+    }
+  for (int j = 0; j < nl; ++j)
+    for (int i = 0; i < na; ++i) {
+      uint32_t a = uint32_t(j * (na + 1) + i), b = a + 1, c = a + uint32_t(na + 1), d = c + 1;
+      s.triangles.push_back({a, b, d});
+      s.triangles.push_back({a, d, c});
+    }
+  TextureParams p;
+  p.chart_angle_deg = 80;  // one initial chart over the whole sector
+  p.max_chart_faces = 500;
+  std::vector<std::array<int, 2>> sizes;
+  std::size_t charts = 0, splits = 0;
+  TriangleSoup uv = make_atlas_uvs(s, p, nullptr, &sizes, &charts, &splits);
+  EXPECT_GT(splits, 0u);
+  EXPECT_GE(charts, 2u);
+  double texels = 0;
+  for (std::size_t f = 0; f < uv.num_faces(); ++f) {
+    const Vec2f* t = &uv.corner_uvs[3 * f];
+    const auto& ps = sizes[std::size_t(uv.face_material[f])];
+    double a = 0.5 * ((t[1].u - t[0].u) * (t[2].v - t[0].v) - (t[2].u - t[0].u) * (t[1].v - t[0].v));
+    EXPECT_GT(a, 0.0);
+    texels += a * ps[0] * ps[1];
+  }
+  EXPECT_NEAR(texels / (s.area() / (p.texel_size * p.texel_size)), 1.0, 0.05);
+}
+
+TEST(TextureBake, ParallelDilationFillsRingsWithTheMeanOfFilledNeighbours) {
+  Image im;
+  im.width = 40;
+  im.height = 30;
+  im.channels = 3;
+  im.pixels.assign(std::size_t(40) * 30 * 3, 0);
+  std::vector<uint8_t> mask(std::size_t(40) * 30, 0);
+  auto set = [&](int x, int y, uint8_t r, uint8_t g, uint8_t b) {
+    uint8_t* q = im.at(x, y);
+    q[0] = r, q[1] = g, q[2] = b;
+    mask[std::size_t(y) * 40 + x] = 1;
+  };
+  set(10, 10, 200, 100, 50);  // one seed: 2 passes fill the 5 x 5 square around it with its colour
+  set(30, 20, 10, 20, 30);
+  set(31, 20, 30, 40, 50);  // two seeds: the texel below both gets their mean
+  std::size_t filled = tex::dilate(im, mask, 2);
+  for (int y = 8; y <= 12; ++y)
+    for (int x = 8; x <= 12; ++x) {
+      EXPECT_EQ(mask[std::size_t(y) * 40 + x], 1);
+      EXPECT_EQ(im.at(x, y)[0], 200);
+      EXPECT_EQ(im.at(x, y)[2], 50);
+    }
+  EXPECT_EQ(mask[std::size_t(7) * 40 + 10], 0);  // 3 rings away: untouched
+  EXPECT_EQ(mask[std::size_t(10) * 40 + 13], 0);
+  EXPECT_EQ(im.at(30, 21)[0], 20);  // (10 + 30) / 2
+  EXPECT_EQ(im.at(31, 21)[1], 30);  // (20 + 40) / 2
+  // 24 around the single seed; 5 x 6 - 2 around the pair (rows 18..22, columns 28..33).
+  EXPECT_EQ(filled, 24u + 28u);
+}

@@ -4,7 +4,8 @@
 ///
 ///  1. charts: faces grouped by normal (or by the plane segments passed in), chart boundaries
 ///     cleaned by a max-flow cut (alpha expansion, Potts), charts that distort too much split;
-///  2. LSCM per chart (Eigen sparse), scaled to a uniform texel size;
+///  2. per chart the projection onto its mean plane, LSCM (Eigen sparse) where that distorts,
+///     scaled to a uniform texel size;
 ///  3. atlas packing (own skyline packer with rotations), gutters, several pages when needed;
 ///  4. bake: per texel a ray along the face normal (both ways, nearest hit within a bound) into
 ///     the source (Embree 3, packets of 8 or single rays; TBB threads), bilinear source lookup,
@@ -33,9 +34,18 @@ struct TextureParams {
   /// Weight of the boundary length against the normal deviation in the max-flow cleaning
   /// (0 = no cleaning). Dimensionless: boundary cost = weight * edge length * mean edge length.
   double chart_smoothness = 0.2;
-  /// A chart is split when the area-weighted 95th percentile of its LSCM area stretch
-  /// max(r, 1/r) exceeds 1 + max_stretch, or when any of its triangles is flipped in UV.
+  /// A chart is split when the area-weighted 95th percentile of its area stretch max(r, 1/r)
+  /// exceeds 1 + max_stretch, or when any of its triangles is flipped in UV. Each chart is first
+  /// projected onto its mean plane; LSCM runs only when that projection fails this test.
   double max_stretch = 0.15;
+  /// The area stretch r is measured over square blocks of this many texels of the chart's UV
+  /// plane (faces binned by UV centroid; 0 = per face). Blocks average out the voxel-scale
+  /// normal noise of remeshed (marching-cubes) faces, which per face reads as distortion.
+  double stretch_block = 8.0;
+  /// A chart whose plane projection fails the stretch test and that has more faces than this is
+  /// split before any LSCM solve (sparse factorisation cost grows faster than the face count).
+  /// 0 = no cap.
+  int max_chart_faces = 50000;
   /// Bake rays go both ways along the destination face normal; the nearest source hit within
   /// this distance (metres) is taken. 0 = 4 * texel_size + 0.25 m.
   double ray_distance = 0.0;
@@ -53,7 +63,9 @@ struct BakeStats {
   std::size_t texels_hit = 0;    ///< of those, texels whose rays hit the source
   std::size_t texels_dilated = 0;///< gutter / missed texels filled from their neighbours
   std::size_t rays = 0;
-  double seconds = 0;
+  double seconds = 0;          ///< whole bake (includes the two below)
+  double seconds_bvh = 0;      ///< Embree scene build over the source
+  double seconds_dilate = 0;   ///< gutter dilation
   double coverage() const { return texels ? double(texels_hit) / double(texels) : 0.0; }
 };
 
@@ -66,6 +78,8 @@ struct TexturedMesh {
   std::size_t charts_split = 0;  ///< splits done for distortion, flips or page size
   double atlas_fill = 0;         ///< texels inside triangles / total page texels
   BakeStats bake;
+  /// Wall times: seconds_param = the whole atlas (make_atlas_uvs), of which seconds_charts for
+  /// make_charts and seconds_pack for the packing.
   double seconds_charts = 0, seconds_param = 0, seconds_pack = 0;
 };
 
@@ -89,7 +103,8 @@ std::vector<int32_t> make_charts(const TriangleSoup& mesh, const TextureParams& 
 /// per page, and the page sizes (width, height). Does not bake.
 TriangleSoup make_atlas_uvs(const TriangleSoup& mesh, const TextureParams& params,
                             const std::vector<int32_t>* face_segment, std::vector<std::array<int, 2>>* page_sizes,
-                            std::size_t* charts = nullptr, std::size_t* charts_split = nullptr);
+                            std::size_t* charts = nullptr, std::size_t* charts_split = nullptr,
+                            double* seconds_charts = nullptr, double* seconds_pack = nullptr);
 
 /// Bakes `source` (textured soup; its textures decoded in `source_textures`, see load_textures)
 /// onto `destination`, which must carry corner_uvs and face_material = page index into

@@ -7,7 +7,10 @@
 
 #include <owt/error.hpp>
 #include <owt/io.hpp>
+#include <owt/log.hpp>
 
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -16,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 
 namespace owt {
 namespace {
@@ -46,11 +50,32 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
       if (v >= source.num_vertices()) throw UsageError("bake: source has an out-of-range vertex index");
   const double dist = params.ray_distance > 0 ? params.ray_distance : 4.0 * params.texel_size + 0.25;
 
-  tex::RayCaster caster(source);
-  std::vector<Image> pages(page_sizes.size());
-  BakeStats stats;
-  std::atomic<std::size_t> texels{0}, hits{0};
   tbb::task_arena arena(tex::thread_count(params.threads));
+  BakeStats stats;
+  // The BVH is built inside the arena, so `threads` bounds Embree's build threads too.
+  std::unique_ptr<tex::RayCaster> caster;
+  arena.execute([&] { caster = std::make_unique<tex::RayCaster>(source); });
+  stats.seconds_bvh = seconds_since(t0);
+  // Unit normal per destination face (float: it only aims the rays).
+  std::vector<Vec3> fnormal(nf);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nf, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t f = r.begin(); f != r.end(); ++f)
+        fnormal[f] = normalized(triangle_area_vector(dst.corner(f, 0), dst.corner(f, 1), dst.corner(f, 2)));
+    });
+  });
+  std::vector<Image> pages(page_sizes.size());
+  std::atomic<std::size_t> texels{0}, hits{0};
+  // Per-thread scratch of a band (texel -> face, barycentrics) and of a ray batch.
+  struct Scratch {
+    std::vector<int32_t> face;
+    std::vector<std::array<float, 2>> bary;
+    std::vector<uint32_t> idx;
+    std::vector<Vec3> pts, nrm;
+    std::vector<tex::RayHit> hit;
+  };
+  tbb::enumerable_thread_specific<Scratch> scratch;
+  double seconds_dilate = 0;
   for (std::size_t p = 0; p < pages.size(); ++p) {
     const int W = page_sizes[p][0], H = page_sizes[p][1];
     Image& img = pages[p];
@@ -58,28 +83,45 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
     img.height = H;
     img.channels = 3;
     img.pixels.resize(std::size_t(W) * H * 3);
-    for (std::size_t i = 0; i < std::size_t(W) * H; ++i)
-      for (int c = 0; c < 3; ++c) img.pixels[3 * i + c] = params.background[c];
     std::vector<uint8_t> mask(std::size_t(W) * H, 0);
-    // Bin faces by row band.
     const int nbands = (H + kBand - 1) / kBand;
+    // Bin faces by row band (in parallel over face ranges, merged in face order).
     std::vector<std::vector<uint32_t>> band_faces(static_cast<std::size_t>(nbands));
-    for (std::size_t f = 0; f < nf; ++f) {
-      if (dst.face_material[f] != int32_t(p)) continue;
-      double y0 = INFINITY, y1 = -INFINITY;
-      for (int k = 0; k < 3; ++k) {
-        double Y = (1.0 - dst.corner_uvs[3 * f + k].v) * H;
-        y0 = std::min(y0, Y), y1 = std::max(y1, Y);
-      }
-      if (!(y1 >= 0 && y0 <= H)) continue;
-      int b0 = std::max(0, int(std::floor(y0)) / kBand), b1 = std::min(nbands - 1, int(std::floor(y1)) / kBand);
-      for (int b = b0; b <= b1; ++b) band_faces[std::size_t(b)].push_back(uint32_t(f));
+    {
+      const std::size_t chunk = 1 << 16, nchunks = (nf + chunk - 1) / chunk;
+      std::vector<std::vector<std::pair<int, uint32_t>>> part(nchunks);  // (band, face)
+      arena.execute([&] {
+        tbb::parallel_for(std::size_t(0), nchunks, [&](std::size_t c) {
+          for (std::size_t f = c * chunk; f < std::min(nf, (c + 1) * chunk); ++f) {
+            if (dst.face_material[f] != int32_t(p)) continue;
+            double y0 = INFINITY, y1 = -INFINITY;
+            for (int k = 0; k < 3; ++k) {
+              double Y = (1.0 - dst.corner_uvs[3 * f + k].v) * H;
+              y0 = std::min(y0, Y), y1 = std::max(y1, Y);
+            }
+            if (!(y1 >= 0 && y0 <= H)) continue;
+            int b0 = std::max(0, int(std::floor(y0)) / kBand), b1 = std::min(nbands - 1, int(std::floor(y1)) / kBand);
+            for (int b = b0; b <= b1; ++b) part[c].push_back({b, uint32_t(f)});
+          }
+        });
+      });
+      for (auto& pc : part)
+        for (auto& [b, f] : pc) band_faces[std::size_t(b)].push_back(f);
     }
     arena.execute([&] {
       tbb::parallel_for(0, nbands, [&](int b) {
         const int row0 = b * kBand, row1 = std::min(H, row0 + kBand);
-        std::vector<int32_t> face(std::size_t(W) * (row1 - row0), -1);
-        std::vector<std::array<float, 2>> bary(face.size());
+        Scratch& sc = scratch.local();
+        // Background for the band's rows (written here so the page is touched in parallel).
+        {
+          uint8_t* row = img.pixels.data() + std::size_t(row0) * W * 3;
+          for (std::size_t i = 0; i < std::size_t(W) * (row1 - row0); ++i)
+            for (int c = 0; c < 3; ++c) row[3 * i + c] = params.background[c];
+        }
+        std::vector<int32_t>& face = sc.face;
+        std::vector<std::array<float, 2>>& bary = sc.bary;
+        face.assign(std::size_t(W) * (row1 - row0), -1);
+        bary.resize(face.size());
         for (uint32_t f : band_faces[std::size_t(b)]) {
           double X[3], Y[3];
           for (int k = 0; k < 3; ++k) {
@@ -94,61 +136,63 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
           int ya = std::max(row0, int(std::floor(std::min({Y[0], Y[1], Y[2]}) - 0.5)));
           int yb = std::min(row1 - 1, int(std::ceil(std::max({Y[0], Y[1], Y[2]}) - 0.5)));
           const double eps = -1e-6;
-          for (int y = ya; y <= yb; ++y)
-            for (int x = xa; x <= xb; ++x) {
-              double px = x + 0.5, py = y + 0.5;
-              double w1 = ((px - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (py - Y[0])) * inv;
-              double w2 = ((X[1] - X[0]) * (py - Y[0]) - (px - X[0]) * (Y[1] - Y[0])) * inv;
-              double w0 = 1.0 - w1 - w2;
-              if (w0 < eps || w1 < eps || w2 < eps) continue;
-              std::size_t i = std::size_t(y - row0) * W + x;
+          // Barycentrics are affine in the texel position: step them along the row.
+          const double d1x = (Y[2] - Y[0]) * inv, d2x = -(Y[1] - Y[0]) * inv;
+          for (int y = ya; y <= yb; ++y) {
+            double px = xa + 0.5, py = y + 0.5;
+            double w1 = ((px - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (py - Y[0])) * inv;
+            double w2 = ((X[1] - X[0]) * (py - Y[0]) - (px - X[0]) * (Y[1] - Y[0])) * inv;
+            std::size_t i = std::size_t(y - row0) * W + xa;
+            for (int x = xa; x <= xb; ++x, ++i, w1 += d1x, w2 += d2x) {
+              if (w1 < eps || w2 < eps || 1.0 - w1 - w2 < eps) continue;
               face[i] = int32_t(f);
               bary[i] = {float(w1), float(w2)};
             }
+          }
         }
-        // Rays in batches.
-        std::vector<std::size_t> idx;
-        std::vector<Vec3> pts, nrm;
-        std::vector<tex::RayHit> hit(kBatch);
-        idx.reserve(kBatch);
-        pts.reserve(kBatch);
-        nrm.reserve(kBatch);
+        // Rays in batches of texels in row order (neighbouring rays, coherent packets).
+        sc.idx.clear();
+        sc.pts.clear();
+        sc.nrm.clear();
+        sc.hit.resize(kBatch);
         std::size_t local_texels = 0, local_hits = 0;
         auto flush = [&] {
-          caster.nearest_both_ways(pts.data(), nrm.data(), pts.size(), dist, params.packets, hit.data());
-          for (std::size_t j = 0; j < pts.size(); ++j) {
-            if (hit[j].face < 0) continue;
-            const tex::RayHit& h = hit[j];
+          caster->nearest_both_ways(sc.pts.data(), sc.nrm.data(), sc.pts.size(), dist, params.packets, sc.hit.data());
+          for (std::size_t j = 0; j < sc.pts.size(); ++j) {
+            const tex::RayHit& h = sc.hit[j];
+            if (h.face < 0) continue;
             auto c = sample_texture(source, source_textures, std::size_t(h.face),
                                     {1.0 - double(h.b1) - double(h.b2), double(h.b1), double(h.b2)});
-            std::size_t gi = idx[j] + std::size_t(row0) * W;
+            std::size_t gi = sc.idx[j] + std::size_t(row0) * W;
             uint8_t* px = img.pixels.data() + 3 * gi;
-            for (int k = 0; k < 3; ++k) px[k] = uint8_t(std::lround(std::clamp(c[k], 0.f, 1.f) * 255.f));
+            for (int k = 0; k < 3; ++k) px[k] = uint8_t(std::clamp(c[k], 0.f, 1.f) * 255.f + 0.5f);
             mask[gi] = 1;
             ++local_hits;
           }
-          idx.clear();
-          pts.clear();
-          nrm.clear();
+          sc.idx.clear();
+          sc.pts.clear();
+          sc.nrm.clear();
         };
         for (std::size_t i = 0; i < face.size(); ++i) {
           if (face[i] < 0) continue;
           std::size_t f = std::size_t(face[i]);
           double b1 = bary[i][0], b2 = bary[i][1], b0 = 1.0 - b1 - b2;
-          Vec3 a = dst.corner(f, 0), bb = dst.corner(f, 1), cc = dst.corner(f, 2);
-          idx.push_back(i);
-          pts.push_back(a * b0 + bb * b1 + cc * b2);
-          nrm.push_back(normalized(triangle_area_vector(a, bb, cc)));
+          sc.idx.push_back(uint32_t(i));
+          sc.pts.push_back(dst.corner(f, 0) * b0 + dst.corner(f, 1) * b1 + dst.corner(f, 2) * b2);
+          sc.nrm.push_back(fnormal[f]);
           ++local_texels;
-          if (pts.size() == kBatch) flush();
+          if (sc.pts.size() == kBatch) flush();
         }
-        if (!pts.empty()) flush();
+        if (!sc.pts.empty()) flush();
         texels += local_texels;
         hits += local_hits;
       });
     });
-    stats.texels_dilated += tex::dilate(img, mask, params.gutter + 2);
+    auto td = std::chrono::steady_clock::now();
+    arena.execute([&] { stats.texels_dilated += tex::dilate(img, mask, params.gutter + 2); });
+    seconds_dilate += seconds_since(td);
   }
+  stats.seconds_dilate = seconds_dilate;
   stats.texels = texels;
   stats.texels_hit = hits;
   stats.rays = 2 * stats.texels;
@@ -163,7 +207,8 @@ TexturedMesh retexture(const TriangleSoup& destination, const TriangleSoup& sour
   TexturedMesh out;
   auto t0 = std::chrono::steady_clock::now();
   std::vector<std::array<int, 2>> sizes;
-  out.soup = make_atlas_uvs(destination, params, face_segment, &sizes, &out.charts, &out.charts_split);
+  out.soup = make_atlas_uvs(destination, params, face_segment, &sizes, &out.charts, &out.charts_split,
+                            &out.seconds_charts, &out.seconds_pack);
   out.seconds_param = seconds_since(t0);
   std::vector<Image> decoded;
   if (!source_textures) decoded = load_textures(source);
@@ -171,6 +216,15 @@ TexturedMesh retexture(const TriangleSoup& destination, const TriangleSoup& sour
   double total = 0;
   for (auto& s : sizes) total += double(s[0]) * s[1];
   out.atlas_fill = total > 0 ? double(out.bake.texels) / total : 0;
+  const BakeStats& b = out.bake;
+  log_verbose("texture: atlas " + std::to_string(out.charts) + " charts (" + std::to_string(out.charts_split) +
+              " splits), " + std::to_string(sizes.size()) + " pages, fill " + std::to_string(out.atlas_fill) + ", " +
+              std::to_string(out.seconds_param) + " s (charts " + std::to_string(out.seconds_charts) + " s, packing " +
+              std::to_string(out.seconds_pack) + " s)");
+  log_verbose("texture: bake " + std::to_string(b.texels) + " texels in " + std::to_string(b.seconds) + " s (" +
+              std::to_string(b.seconds > 0 ? double(b.texels) / b.seconds * 1e-6 : 0.0) + " M texels/s; BVH " +
+              std::to_string(b.seconds_bvh) + " s, dilation " + std::to_string(b.seconds_dilate) + " s), coverage " +
+              std::to_string(b.coverage()));
   return out;
 }
 

@@ -5,9 +5,12 @@
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
 
+#include <tbb/blocked_range.h>
 #include <tbb/info.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -46,57 +49,89 @@ std::array<float, 3> sample_bilinear(const Image& img, float u, float v) {
 
 std::size_t dilate(Image& img, std::vector<uint8_t>& mask, int passes) {
   const int W = img.width, H = img.height, C = img.channels;
-  std::size_t filled = 0;
-  std::vector<int> frontier, next;
-  // Candidates: empty texels next to a filled one.
-  auto is_candidate = [&](int x, int y) {
-    if (mask[std::size_t(y) * W + x]) return false;
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        int nx = x + dx, ny = y + dy;
-        if (nx >= 0 && ny >= 0 && nx < W && ny < H && mask[std::size_t(ny) * W + nx]) return true;
+  if (W <= 0 || H <= 0) return 0;
+  passes = std::clamp(passes, 0, 250);
+  // mask: 0 empty, 1 filled on entry, p + 2 filled by pass p. Pass p reads only texels with mask
+  // in [1, p + 1] and writes only texels with mask 0 (each its own), so the rows of one pass run
+  // in parallel and the result equals the serial Jacobi passes. Rows without a filled texel in
+  // their 3-row neighbourhood, and full rows, are skipped.
+  std::vector<uint8_t> has(std::size_t(H), 0), full(std::size_t(H), 0);
+  tbb::parallel_for(tbb::blocked_range<int>(0, H, 16), [&](const tbb::blocked_range<int>& r) {
+    for (int y = r.begin(); y != r.end(); ++y) {
+      const uint8_t* m = mask.data() + std::size_t(y) * W;
+      int n = 0;
+      for (int x = 0; x < W; ++x) n += m[x] != 0;
+      has[std::size_t(y)] = n > 0;
+      full[std::size_t(y)] = n == W;
+    }
+  });
+  std::atomic<std::size_t> filled{0};
+  std::vector<uint8_t> has_next(std::size_t(H), 0);
+  for (int pass = 0; pass < passes; ++pass) {
+    const uint8_t top = uint8_t(pass + 1), mine = uint8_t(pass + 2);
+    std::atomic<std::size_t> pass_filled{0};
+    tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
+      std::size_t local = 0;
+      std::vector<uint8_t> near;
+      for (int y = r.begin(); y != r.end(); ++y) {
+        has_next[std::size_t(y)] = has[std::size_t(y)];
+        if (full[std::size_t(y)]) continue;
+        if (!(has[std::size_t(y)] || (y > 0 && has[std::size_t(y - 1)]) || (y + 1 < H && has[std::size_t(y + 1)]))) continue;
+        uint8_t* m = mask.data() + std::size_t(y) * W;
+        // near[x + 1] != 0: some texel of column x in rows y-1..y+1 is set (a cheap filter; the
+        // exact test below also excludes texels filled in this pass).
+        // Built only for rows with many empty texels (sparse pages); mostly filled rows skip it.
+        int empty = 0;
+        for (int x = 0; x < W; ++x) empty += m[x] == 0;
+        near.assign(std::size_t(W) + 2, empty > W / 4 ? 0 : 1);
+        for (int dy = -1; dy <= 1 && empty > W / 4; ++dy) {
+          if (y + dy < 0 || y + dy >= H) continue;
+          const uint8_t* mr = mask.data() + std::size_t(y + dy) * W;
+          for (int x = 0; x < W; ++x) near[std::size_t(x) + 1] |= mr[x];
+        }
+        int row_new = 0, row_full = 1;
+        for (int x = 0; x < W; ++x) {
+          if (m[x] != 0) continue;
+          if (!(near[std::size_t(x)] | near[std::size_t(x) + 1] | near[std::size_t(x) + 2])) {
+            row_full = 0;
+            continue;
+          }
+          int sum[4] = {0, 0, 0, 0}, n = 0;
+          for (int dy = -1; dy <= 1; ++dy) {
+            int ny = y + dy;
+            if (ny < 0 || ny >= H) continue;
+            const uint8_t* mr = mask.data() + std::size_t(ny) * W;
+            for (int dx = -1; dx <= 1; ++dx) {
+              int nx = x + dx;
+              if (nx < 0 || nx >= W || mr[nx] == 0 || mr[nx] > top) continue;
+              const uint8_t* q = img.at(nx, ny);
+              for (int c = 0; c < C; ++c) sum[c] += q[c];
+              ++n;
+            }
+          }
+          if (!n) {
+            row_full = 0;
+            continue;
+          }
+          uint8_t* q = img.at(x, y);
+          for (int c = 0; c < C; ++c) q[c] = uint8_t((sum[c] + n / 2) / n);
+          m[x] = mine;
+          ++row_new;
+        }
+        if (row_new) has_next[std::size_t(y)] = 1;
+        if (row_full) full[std::size_t(y)] = 1;
+        local += std::size_t(row_new);
       }
-    return false;
-  };
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x)
-      if (is_candidate(x, y)) frontier.push_back(y * W + x);
-  for (int pass = 0; pass < passes && !frontier.empty(); ++pass) {
-    std::vector<std::array<int, 4>> value(frontier.size());
-    for (std::size_t i = 0; i < frontier.size(); ++i) {
-      int x = frontier[i] % W, y = frontier[i] / W;
-      int sum[4] = {0, 0, 0, 0}, n = 0;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          int nx = x + dx, ny = y + dy;
-          if (nx < 0 || ny < 0 || nx >= W || ny >= H || !mask[std::size_t(ny) * W + nx]) continue;
-          const uint8_t* p = img.at(nx, ny);
-          for (int c = 0; c < C; ++c) sum[c] += p[c];
-          ++n;
-        }
-      for (int c = 0; c < C; ++c) value[i][c] = n ? (sum[c] + n / 2) / n : 0;
-    }
-    for (std::size_t i = 0; i < frontier.size(); ++i) {
-      int x = frontier[i] % W, y = frontier[i] / W;
-      uint8_t* p = img.at(x, y);
-      for (int c = 0; c < C; ++c) p[c] = uint8_t(value[i][c]);
-      mask[std::size_t(y) * W + x] = 1;
-    }
-    filled += frontier.size();
-    next.clear();
-    for (int idx : frontier) {
-      int x = idx % W, y = idx / W;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          int nx = x + dx, ny = y + dy;
-          if (nx < 0 || ny < 0 || nx >= W || ny >= H || mask[std::size_t(ny) * W + nx]) continue;
-          mask[std::size_t(ny) * W + nx] = 2;  // queued (not filled)
-          next.push_back(ny * W + nx);
-        }
-    }
-    for (int idx : next) mask[std::size_t(idx)] = 0;
-    frontier.swap(next);
+      pass_filled += local;
+    });
+    has.swap(has_next);
+    filled += pass_filled;
+    if (pass_filled == 0) break;
   }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mask.size(), 1 << 16), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      if (mask[i] > 1) mask[i] = 1;
+  });
   return filled;
 }
 

@@ -3,8 +3,8 @@
 /// frame with corner coordinates z_j = x_j + i y_j, the conformality residual is
 /// sum_j W_j U_j / sqrt(2A) with W_j = z_{j+2} - z_{j+1}; two pinned vertices (the extremes
 /// along the chart's main axis, pinned at their positions projected on the chart plane) fix the
-/// similarity; the normal equations are solved by SimplicialLDLT. Near-planar charts (no face
-/// turned away, projected area within 1.5% of the true area) are projected orthographically.
+/// similarity; the normal equations are solved by SimplicialLDLT. Also the orthographic
+/// projection of a chart onto its mean plane (project_chart), which atlas.cpp tries first.
 #include "texture/texture_internal.hpp"
 
 #include <Eigen/Sparse>
@@ -26,58 +26,63 @@ void plane_frame(const Vec3& n, Vec3& u, Vec3& v) {
 
 }  // namespace
 
-std::vector<std::array<double, 2>> lscm_chart(const TriangleSoup& soup, const std::vector<uint32_t>& weld,
-                                              const std::vector<uint32_t>& faces) {
-  // Local vertices.
-  std::unordered_map<uint32_t, int> local;
+namespace {
+
+/// A chart's welded local vertices, its triangles over them, and the orthographic projection
+/// of the vertices onto the plane through vertex 0 with the area-weighted mean normal.
+struct LocalChart {
   std::vector<Vec3> pos;
-  std::vector<std::array<int, 3>> tri(faces.size());
+  std::vector<std::array<int, 3>> tri;
+  std::vector<std::array<double, 2>> proj;
+  std::vector<std::array<double, 2>> to_corners(const std::vector<std::array<double, 2>>& uv) const {
+    std::vector<std::array<double, 2>> out(3 * tri.size());
+    for (std::size_t i = 0; i < tri.size(); ++i)
+      for (int k = 0; k < 3; ++k) out[3 * i + k] = uv[std::size_t(tri[i][k])];
+    return out;
+  }
+};
+
+LocalChart local_chart(const TriangleSoup& soup, const std::vector<uint32_t>& weld, const std::vector<uint32_t>& faces) {
+  LocalChart c;
+  std::unordered_map<uint32_t, int> local;
+  local.reserve(faces.size());
+  c.tri.resize(faces.size());
   Vec3 nsum{0, 0, 0};
   for (std::size_t i = 0; i < faces.size(); ++i) {
     for (int k = 0; k < 3; ++k) {
       uint32_t vtx = soup.triangles[faces[i]][k];
-      auto it = local.emplace(weld[vtx], int(pos.size()));
-      if (it.second) pos.push_back(soup.positions[vtx]);
-      tri[i][k] = it.first->second;
+      auto it = local.emplace(weld[vtx], int(c.pos.size()));
+      if (it.second) c.pos.push_back(soup.positions[vtx]);
+      c.tri[i][k] = it.first->second;
     }
-    nsum += triangle_area_vector(pos[tri[i][0]], pos[tri[i][1]], pos[tri[i][2]]);
+    nsum += triangle_area_vector(c.pos[c.tri[i][0]], c.pos[c.tri[i][1]], c.pos[c.tri[i][2]]);
   }
   Vec3 n = normalized(nsum);
   if (norm(n) == 0) n = {0, 0, 1};
   Vec3 fu, fv;
   plane_frame(n, fu, fv);
+  c.proj.resize(c.pos.size());
+  for (std::size_t i = 0; i < c.pos.size(); ++i) c.proj[i] = {dot(c.pos[i] - c.pos[0], fu), dot(c.pos[i] - c.pos[0], fv)};
+  return c;
+}
+
+}  // namespace
+
+std::vector<std::array<double, 2>> project_chart(const TriangleSoup& soup, const std::vector<uint32_t>& weld,
+                                                 const std::vector<uint32_t>& faces) {
+  LocalChart c = local_chart(soup, weld, faces);
+  return c.to_corners(c.proj);
+}
+
+std::vector<std::array<double, 2>> lscm_chart(const TriangleSoup& soup, const std::vector<uint32_t>& weld,
+                                              const std::vector<uint32_t>& faces) {
+  LocalChart lc = local_chart(soup, weld, faces);
+  const std::vector<Vec3>& pos = lc.pos;
+  const std::vector<std::array<int, 3>>& tri = lc.tri;
+  const std::vector<std::array<double, 2>>& proj = lc.proj;
   const int nv = int(pos.size());
-  std::vector<std::array<double, 2>> proj(nv);
-  for (int i = 0; i < nv; ++i) proj[i] = {dot(pos[i] - pos[0], fu), dot(pos[i] - pos[0], fv)};
-
-  auto to_corners = [&](const std::vector<std::array<double, 2>>& uv) {
-    std::vector<std::array<double, 2>> out(3 * faces.size());
-    for (std::size_t i = 0; i < faces.size(); ++i)
-      for (int k = 0; k < 3; ++k) out[3 * i + k] = uv[tri[i][k]];
-    return out;
-  };
+  auto to_corners = [&](const std::vector<std::array<double, 2>>& uv) { return lc.to_corners(uv); };
   if (nv < 3 || faces.size() < 2) return to_corners(proj);
-
-  // Near-planar charts: no face turned away from the chart normal, and the projected area is
-  // within 1.5% of the true area (a mean tilt under 10°). The orthographic projection is then
-  // conformal at chart scale and needs no solve; remeshed (marching-cubes) faces carry
-  // voxel-scale normal noise that the bake does not see (it samples along rays per texel), so
-  // the test is on the chart as a whole. A sparse factorization of a 100k-vertex terrain chart
-  // costs tens of seconds.
-  {
-    constexpr double kPlanarCos = 0.985;  // cos(10°)
-    bool front = true;
-    double area3 = 0, area_proj = 0;
-    for (std::size_t i = 0; i < faces.size() && front; ++i) {
-      Vec3 an = triangle_area_vector(pos[tri[i][0]], pos[tri[i][1]], pos[tri[i][2]]);
-      const double d = dot(an, n);
-      front = d > 0 || norm(an) == 0;
-      area3 += norm(an);
-      area_proj += d;
-    }
-    const bool planar = front && area3 > 0 && area_proj >= kPlanarCos * area3;
-    if (planar) return to_corners(proj);
-  }
 
   // Pins: extremes along the main axis of the projection.
   double cx = 0, cy = 0;

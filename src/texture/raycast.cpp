@@ -31,7 +31,7 @@ RayCaster::RayCaster(const TriangleSoup& source) : impl_(std::make_unique<Impl>(
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw std::runtime_error("embree: cannot create device");
   impl_->scene = rtcNewScene(impl_->device);
-  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
   if (source.num_faces() == 0) {
     rtcCommitScene(impl_->scene);
     return;
@@ -84,14 +84,18 @@ void RayCaster::nearest_both_ways(const Vec3* points, const Vec3* normals, std::
   if (impl_->empty || n == 0) return;
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
+  if (packets) ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // neighbouring texels: coherent rays
   // Rays start `eps` behind the point (a surface through the point itself is hit at t = eps,
   // never at the degenerate t = 0) and the distance reported is |t - eps|.
   const double eps = std::max(5e-4, 1e-7 * impl_->extent);
   const float tfar = float(dist + eps);
+  // The -normal ray only needs to look as far as the +normal hit (the nearer hit wins, ties keep
+  // the +normal one): on a destination that lies on the source that is a ray of length ~eps.
   if (!packets) {
     for (std::size_t i = 0; i < n; ++i) {
       for (int s = 0; s < 2; ++s) {
         double sg = s == 0 ? 1.0 : -1.0;
+        float far = s == 0 || out[i].face < 0 ? tfar : out[i].t + float(eps);
         Vec3 o = points[i] - impl_->offset - normals[i] * (sg * eps);
         RTCRayHit rh;
         rh.ray.org_x = float(o.x);
@@ -101,7 +105,7 @@ void RayCaster::nearest_both_ways(const Vec3* points, const Vec3* normals, std::
         rh.ray.dir_y = float(sg * normals[i].y);
         rh.ray.dir_z = float(sg * normals[i].z);
         rh.ray.tnear = 0.f;
-        rh.ray.tfar = tfar;
+        rh.ray.tfar = far;
         rh.ray.time = 0.f;
         rh.ray.mask = 0xFFFFFFFFu;
         rh.ray.id = 0;
@@ -133,7 +137,7 @@ void RayCaster::nearest_both_ways(const Vec3* points, const Vec3* normals, std::
         rh.ray.dir_y[j] = float(d.y);
         rh.ray.dir_z[j] = float(d.z);
         rh.ray.tnear[j] = 0.f;
-        rh.ray.tfar[j] = on ? tfar : -1.f;
+        rh.ray.tfar[j] = !on ? -1.f : s == 0 || out[base + j].face < 0 ? tfar : out[base + j].t + float(eps);
         rh.ray.time[j] = 0.f;
         rh.ray.mask[j] = 0xFFFFFFFFu;
         rh.ray.id[j] = unsigned(j);

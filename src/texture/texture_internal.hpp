@@ -41,7 +41,8 @@ class RayCaster {
 std::array<float, 3> sample_bilinear(const Image& image, float u, float v);
 
 /// Fills texels with mask 0 from the mean of their 8 neighbours with mask 1, `passes` times
-/// (each pass grows the filled region by one texel). Returns the number of texels filled.
+/// (each pass grows the filled region by one texel; rows in parallel in the calling TBB arena).
+/// Filled texels end with mask 1. Returns the number of texels filled.
 std::size_t dilate(Image& image, std::vector<uint8_t>& mask, int passes);
 
 /// Vertices welded by exact position: per vertex of the soup its welded id.
@@ -57,6 +58,12 @@ std::vector<std::array<int32_t, 3>> face_adjacency(const TriangleSoup& soup, con
 /// projection onto the chart's mean plane when the solve fails.
 std::vector<std::array<double, 2>> lscm_chart(const TriangleSoup& soup, const std::vector<uint32_t>& weld,
                                               const std::vector<uint32_t>& faces);
+
+/// Orthographic projection of a chart onto the plane with its area-weighted mean normal
+/// (per chart corner, metres, origin at one chart vertex). For a planar chart this is LSCM's
+/// solution up to a similarity, and isometric.
+std::vector<std::array<double, 2>> project_chart(const TriangleSoup& soup, const std::vector<uint32_t>& weld,
+                                                 const std::vector<uint32_t>& faces);
 
 /// Rectangle packing (skyline, bottom-left, with 90° rotations). Input sizes (w,h);
 /// output per rectangle page, x, y, rotated. A rectangle larger than the page gets page -1.

@@ -62,7 +62,8 @@ const Input& input() {
 
 /// OWT_SEGMENT_SET="name=value,..." overrides SegmentParams (sensitivity runs, docs/segment.md):
 /// plane_distance, plane_angle_deg, wall_min_height, ground_smoothness, convex_eta,
-/// nonground_height, ground_height_sigma, merge_angle_deg, absorb_width, building_wall_height.
+/// nonground_height, ground_height_sigma, merge_angle_deg, absorb_width, building_wall_height,
+/// clutter_max_radius, clutter_max_area.
 void apply_overrides(owt::SegmentParams& p) {
   const char* env = std::getenv("OWT_SEGMENT_SET");
   if (!env) return;
@@ -86,6 +87,8 @@ void apply_overrides(owt::SegmentParams& p) {
     else if (k == "merge_angle_deg") p.merge_angle_deg = v;
     else if (k == "absorb_width") p.absorb_width = v;
     else if (k == "building_wall_height") p.building_wall_height = v;
+    else if (k == "clutter_max_radius") p.clutter_max_radius = v;
+    else if (k == "clutter_max_area") p.clutter_max_area = v;
     else std::fprintf(stderr, "bench_segment: unknown parameter %s\n", k.c_str());
   }
 }
@@ -127,6 +130,8 @@ void run(benchmark::State& state, owt::RefineMethod method, bool given_bare_eart
   state.counters["plane_recall"] = pl.recall;
   state.counters["plane_precision"] = pl.precision;
   state.counters["buildings"] = double(s.buildings);
+  state.counters["clutter_segments"] = double(s.clutter_segments);
+  state.counters["other_faces"] = double(s.other_faces);
 }
 
 void BM_SegmentAlpha(benchmark::State& st) { run(st, owt::RefineMethod::alpha_expansion, true); }

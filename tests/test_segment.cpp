@@ -1,9 +1,10 @@
 // Tests of the segment stage: generated clean scenes with known labels and planes, bare earth
-// (mesh, GeoTIFF, estimate), graph cuts, a remeshed crop of synthetic-inset-42 and the real
-// Helsinki crop against its human labels.
+// (mesh, GeoTIFF, estimate), graph cuts, a remeshed crop of synthetic-inset-42, the real
+// Helsinki crop against its human labels, and a remeshed scene with trees and a car (clutter).
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
 #include <owt/io.hpp>
+#include <owt/polygon.hpp>
 #include <owt/remesh.hpp>
 #include <owt/segment.hpp>
 
@@ -243,14 +244,14 @@ TEST(Segment, CleanSceneEstimatedBareEarthAndRefinements) {
 }
 
 TEST(Segment, SameResultOnOneAndTwoThreads) {
-  // A larger scene (~48 k faces: a dozen parallel blocks of 4096) with noise, estimated and given
-  // bare earth. No tree: in this larger scene the noisy crown of make_scene comes out as a sixth
-  // "building" (docs/segment.md, limits), which is not what this test is about.
+  // A larger scene (~48 k faces: a dozen parallel blocks of 4096) with noise and the noisy tree
+  // crown, estimated and given bare earth. (Before the clutter rule the crown came out as a sixth
+  // "building" here; check_scene requires exactly the five.)
   std::vector<Bldg> b = kBuildings;
   b.push_back({70, 10, 100, 40, 9, 14});
   b.push_back({120, 60, 150, 95, 7, 0});
   b.push_back({20, 70, 45, 100, 5, 9});
-  Scene sc = make_scene(b, 170, 110, false, 0.01);
+  Scene sc = make_scene(b, 170, 110, true, 0.01);
   ASSERT_GT(sc.soup.num_faces(), 40000u);
   owt::BareEarth be = owt::bare_earth_from_mesh(terrain_only(170, 110, 1.0), 0.5);
   const owt::BareEarth* const givens[] = {nullptr, &be};
@@ -421,6 +422,9 @@ TEST(Segment, EmptyMeshAndBadParameters) {
   owt::SegmentParams p;
   p.plane_distance = 0;
   EXPECT_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, p), owt::UsageError);
+  p = {};
+  p.clutter_max_radius = -1;
+  EXPECT_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, p), owt::UsageError);
   EXPECT_THROW(owt::parse_refine_method("magic"), owt::UsageError);
   EXPECT_EQ(owt::parse_refine_method("binary"), owt::RefineMethod::binary);
 }
@@ -530,10 +534,275 @@ TEST(Segment, HelsinkiAgreementWithHumanLabels) {
   std::printf("Helsinki: %zu faces, 3-class agreement %.3f, building-vs-rest agreement %.3f\n", mesh.num_faces(),
               agree / total, bld_agree / total);
   for (int t = 0; t < 3; ++t) std::printf("  human %d: %.1f %.1f %.1f m2\n", t, conf[t][0], conf[t][1], conf[t][2]);
-  // Measured 0.765 / 0.765 (voxel 0.15, defaults): vegetation of this coarse mesh is faceted
-  // and ends up in the building class; an elevated courtyard (~3 m step) partly too.
-  EXPECT_GE(agree / total, 0.70);
-  EXPECT_GE(bld_agree / total, 0.70);
+  // Measured 0.826 / 0.871 (voxel 0.15, defaults; 0.771 / 0.773 before the clutter rule, when
+  // the vegetation came out as building): the curved vegetation patches are now label 2; an
+  // elevated courtyard (~3 m step) is still partly building.
+  EXPECT_GE(agree / total, 0.80);
+  EXPECT_GE(bld_agree / total, 0.84);
+  EXPECT_GE(conf[2][2], 0.8 * (conf[2][0] + conf[2][1] + conf[2][2]));  // vegetation -> other
+}
+
+// ---------------------------------------------------------------------------------------------
+// Clutter scene (issue 4: "non-planar clutter (trees, cars, blobs) gets label 2"): ground, three
+// buildings and five trees (trunk + lumpy crown, 3-10 m high; one 0.3 m from a wall, one
+// overhanging a roof edge) and a car (4.5 x 1.8 x 1.5 m), as an overlapping soup remeshed by
+// owt::remesh like the real pipeline. Truth per remeshed face: the object whose (approximate)
+// signed distance is smallest at the face centroid (the surface of a union is where the union's
+// distance min_i d_i vanishes, and its argmin is the object the surface belongs to).
+
+double clutter_terrain(double x, double y) { return 50 + 0.03 * x - 0.02 * y + 0.3 * std::sin(x / 7.0) * std::cos(y / 9.0); }
+
+/// A convex building: footprint [x0,x1]x[y0,y1], eave (and ridge along y at mid x) above `base`.
+struct CBldg {
+  double x0, y0, x1, y1, eave, ridge;  ///< ridge 0: flat
+  double base = 0;
+  double roof(double x) const {
+    double mid = 0.5 * (x0 + x1);
+    return base + (ridge > 0 ? eave + (ridge - eave) * (1 - std::fabs(x - mid) / (0.5 * (x1 - x0))) : eave);
+  }
+  /// Signed distance of a convex polyhedron as the largest plane distance (exact inside, a
+  /// lower bound outside: enough to find the nearest object at the surface).
+  double sdf(const Vec3& p) const {
+    double d = std::max({x0 - p.x, p.x - x1, y0 - p.y, p.y - y1, base - 3 - p.z});
+    if (ridge <= 0) return std::max(d, p.z - (base + eave));
+    double mid = 0.5 * (x0 + x1), hw = 0.5 * (x1 - x0), s = (ridge - eave) / hw, c = 1 / std::sqrt(1 + s * s);
+    double zr = base + ridge;
+    // roof halves: z <= zr - s |x - mid|
+    return std::max(d, (p.z - zr + s * std::fabs(p.x - mid)) * c);
+  }
+};
+
+/// A tree: trunk (radius 0.35 m) up to the crown centre; a lumpy ellipsoidal crown whose radius
+/// is modulated by a few directional waves (amplitude a few tens of cm: lumps of 1-2 m).
+struct CTree {
+  double x, y, top, radius, rz;  ///< top above the terrain; horizontal / vertical crown radius
+  double noise = 0.05;           ///< vertex noise (m) of the crown: leaves, photogrammetric noise
+  double base = 0;
+  std::array<Vec3, 6> dirs{};
+  std::array<double, 6> freq{}, phase{};
+  Vec3 centre() const { return {x, y, base + top - rz}; }
+  double lump(const Vec3& u) const {
+    double s = 1;
+    for (int k = 0; k < 6; ++k) s += 0.06 * std::cos(freq[k] * owt::dot(u, dirs[k]) + phase[k]);
+    return s;
+  }
+  double crown_sdf(const Vec3& p) const {
+    Vec3 q = p - centre();
+    Vec3 e{q.x / radius, q.y / radius, q.z / rz};
+    double l = owt::norm(e);
+    if (l < 1e-9) return -std::min(radius, rz);
+    return (l - lump(e / l)) * std::min(radius, rz);
+  }
+  double trunk_sdf(const Vec3& p) const {
+    return std::max(std::hypot(p.x - x, p.y - y) - 0.35, p.z - centre().z);
+  }
+};
+
+struct ClutterScene {
+  std::vector<CBldg> bldgs;
+  std::vector<CTree> trees;
+  std::vector<CBldg> car;  ///< one box, 1.0 m high at its ends, 1.5 m in the middle
+  TriangleSoup soup;
+  /// truth per face of a mesh: class (0 ground, 1 building, 2 tree, 3 car) and building id
+  void classify(const TriangleSoup& m, std::vector<int>& cls, std::vector<int>& bid) const {
+    cls.assign(m.num_faces(), 0);
+    bid.assign(m.num_faces(), -1);
+    for (std::size_t f = 0; f < m.num_faces(); ++f) {
+      Vec3 p = (m.corner(f, 0) + m.corner(f, 1) + m.corner(f, 2)) / 3.0;
+      double best = p.z - clutter_terrain(p.x, p.y);
+      for (std::size_t b = 0; b < bldgs.size(); ++b) {
+        double d = bldgs[b].sdf(p);
+        if (d < best) { best = d; cls[f] = 1; bid[f] = int(b); }
+      }
+      for (std::size_t t = 0; t < trees.size(); ++t) {
+        double d = std::min(trees[t].crown_sdf(p), trees[t].trunk_sdf(p));
+        if (d < best) { best = d; cls[f] = 2; bid[f] = -2 - int(t); }
+      }
+      for (const auto& c : car) {
+        double d = c.sdf(p);
+        if (d < best) { best = d; cls[f] = 3; bid[f] = -1; }
+      }
+    }
+  }
+};
+
+/// Appends a parametric grid surface P(u, v), u, v in [0, 1], of nu x nv quads (two triangles
+/// each), skipping quads whose centre `skip`s (photogrammetry-like small triangles).
+template <class P, class Skip>
+void add_grid(TriangleSoup& s, int nu, int nv, P&& pos, Skip&& skip) {
+  uint32_t o = uint32_t(s.positions.size());
+  for (int j = 0; j <= nv; ++j)
+    for (int i = 0; i <= nu; ++i) s.positions.push_back(pos(double(i) / nu, double(j) / nv));
+  for (int j = 0; j < nv; ++j)
+    for (int i = 0; i < nu; ++i) {
+      if (skip(pos((i + 0.5) / nu, (j + 0.5) / nv))) continue;
+      uint32_t a = o + uint32_t(j * (nu + 1) + i), b = a + 1, c = a + uint32_t(nu) + 1, d = c + 1;
+      s.triangles.push_back({a, b, d});
+      s.triangles.push_back({a, d, c});
+    }
+}
+auto no_skip = [](const Vec3&) { return false; };
+int steps(double len, double h = 0.2) { return std::max(1, int(std::ceil(len / h))); }
+
+/// Walls (from just below the terrain up to the roof line) and roof of a building or car box.
+void add_box_soup(TriangleSoup& s, const CBldg& b) {
+  auto wall = [&](double xa, double ya, double xb, double yb) {
+    double top = std::max(b.roof(xa), b.roof(xb)) - b.base + 1, len = std::hypot(xb - xa, yb - ya);
+    int nu = 2 * steps(0.5 * len);
+    add_grid(s, nu, steps(top), [&](double u, double v) {
+      double x = xa + u * (xb - xa), y = ya + u * (yb - ya), z0 = clutter_terrain(x, y) - 0.05;
+      return Vec3{x, y, z0 + v * (b.roof(x) - z0)};
+    }, no_skip);
+  };
+  wall(b.x0, b.y0, b.x1, b.y0);
+  wall(b.x1, b.y0, b.x1, b.y1);
+  wall(b.x1, b.y1, b.x0, b.y1);
+  wall(b.x0, b.y1, b.x0, b.y0);
+  add_grid(s, 2 * steps(0.5 * (b.x1 - b.x0)), steps(b.y1 - b.y0), [&](double u, double v) {
+    double x = b.x0 + u * (b.x1 - b.x0);
+    return Vec3{x, b.y0 + v * (b.y1 - b.y0), b.roof(x)};
+  }, no_skip);
+}
+
+void add_tree_soup(TriangleSoup& s, const CTree& t, std::mt19937& rng) {
+  std::normal_distribution<double> nd(0, t.noise);
+  Vec3 c = t.centre();
+  const int nu = 2 * steps(M_PI * t.radius), nv = steps(M_PI * t.rz);
+  std::vector<double> noise((nu + 1) * (nv + 1));
+  for (auto& e : noise) e = nd(rng);
+  for (int j = 0; j <= nv; ++j) noise[j * (nu + 1) + nu] = noise[j * (nu + 1)];  // closed seam
+  add_grid(s, nu, nv, [&](double a, double b) {
+    double th = M_PI * b, ph = 2 * M_PI * a;
+    Vec3 u{std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)};
+    int i = int(std::lround(a * nu)), j = int(std::lround(b * nv));
+    double r = t.lump(u) + ((j == 0 || j == nv) ? 0 : noise[j * (nu + 1) + i] / std::min(t.radius, t.rz));
+    return c + Vec3{r * u.x * t.radius, r * u.y * t.radius, r * u.z * t.rz};
+  }, no_skip);
+  // trunk: radius 0.35 m from just below the terrain into the crown
+  add_grid(s, 8, steps(c.z - t.base), [&](double a, double b) {
+    return Vec3{t.x + 0.35 * std::cos(2 * M_PI * a), t.y + 0.35 * std::sin(2 * M_PI * a), t.base - 0.1 + b * (c.z - t.base + 0.1)};
+  }, no_skip);
+}
+
+ClutterScene make_clutter_scene() {
+  ClutterScene sc;
+  auto base_of = [](double x0, double y0, double x1, double y1) {
+    double z = -1e9;
+    for (double x = x0; x <= x1; x += 0.5)
+      for (double y = y0; y <= y1; y += 0.5) z = std::max(z, clutter_terrain(x, y));
+    return z;
+  };
+  sc.bldgs = {{6, 6, 20, 18, 7, 0}, {28, 8, 40, 22, 5, 9}, {8, 26, 16, 34, 4, 0}};
+  for (auto& b : sc.bldgs) b.base = base_of(b.x0, b.y0, b.x1, b.y1);
+  // x, y, top, horizontal radius, vertical radius
+  sc.trees = {{45, 33, 10, 3.5, 3.2},   // free-standing, 10 m
+              {22.3, 9, 6, 2.0, 1.8},   // 0.3 m from the east wall of building 0
+              {26.5, 15, 8.5, 3.0, 2.5}, // overhangs the west eave of building 1 (x = 28, eave 5 m)
+              {4, 22, 3.5, 1.5, 1.2, 0.15},  // small, 3.5 m, rough
+              {24, 36, 6, 2.5, 2.2, 0.15}};  // medium, 6 m, rough
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> ang(0, 2 * M_PI), fr(3, 6), cz(-1, 1);
+  for (auto& t : sc.trees) {
+    t.base = clutter_terrain(t.x, t.y);
+    for (int k = 0; k < 6; ++k) {
+      double z = cz(rng), a = ang(rng), r = std::sqrt(1 - z * z);
+      t.dirs[k] = {r * std::cos(a), r * std::sin(a), z};
+      t.freq[k] = fr(rng);
+      t.phase[k] = ang(rng);
+    }
+  }
+  // car: 4.5 x 1.8 m, 1.0 m high at its ends rising to 1.5 m in the middle
+  CBldg car{30, 30, 34.5, 31.8, 1.0, 1.5};
+  car.base = base_of(car.x0, car.y0, car.x1, car.y1);
+  sc.car = {car};
+  auto& s = sc.soup;
+  // ground at 0.25 m, cut out (raggedly, by quad centre) under the buildings and the car
+  add_grid(s, 200, 168, [](double u, double v) { return Vec3{50 * u, 42 * v, clutter_terrain(50 * u, 42 * v)}; },
+           [&](const Vec3& p) {
+             for (const auto& b : sc.bldgs) if (p.x > b.x0 && p.x < b.x1 && p.y > b.y0 && p.y < b.y1) return true;
+             const auto& c = sc.car[0];
+             return p.x > c.x0 && p.x < c.x1 && p.y > c.y0 && p.y < c.y1;
+           });
+  for (const auto& b : sc.bldgs) add_box_soup(s, b);
+  add_box_soup(s, sc.car[0]);
+  for (const auto& t : sc.trees) add_tree_soup(s, t, rng);
+  return sc;
+}
+
+TEST(Segment, ClutterSceneTreesAndCarAreNotBuildings) {
+  ClutterScene sc = make_clutter_scene();
+  owt::RemeshParams rp;
+  rp.voxel_size = 0.2;
+  TriangleSoup mesh = owt::soup_from_mesh(owt::remesh(sc.soup, rp).mesh);
+  ASSERT_GT(mesh.num_faces(), 50000u);
+  std::vector<int> cls, bid;
+  sc.classify(mesh, cls, bid);
+
+  TriangleSoup terrain = terrain_only(50, 42, 1.0);
+  for (auto& p : terrain.positions) p.z = clutter_terrain(p.x, p.y);
+  owt::BareEarth be = owt::bare_earth_from_mesh(terrain, 0.5);
+  {  // without the clutter rule the scene is hard: crowns come out as (parts of) buildings
+    owt::SegmentParams off;
+    off.clutter_max_radius = 0;
+    owt::Segmentation S = owt::segment_mesh(mesh, &be, off);
+    double tree = 0, tree_bld = 0, inter = 0, uni = 0;
+    for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+      const double a = face_area(mesh, f);
+      if (cls[f] == 2) { tree += a; if (S.label[f] == 1) tree_bld += a; }
+      if (cls[f] == 1 && S.label[f] == 1) inter += a;
+      if (cls[f] == 1 || S.label[f] == 1) uni += a;
+    }
+    std::printf("clutter scene without the clutter rule: %zu buildings, building IoU %.4f, tree label 1 %.3f\n",
+                S.buildings, inter / uni, tree_bld / tree);
+    EXPECT_GT(tree_bld / tree, 0.5);
+  }
+  for (bool given : {true, false}) {
+    owt::Segmentation S = owt::segment_mesh(mesh, given ? &be : nullptr, {});
+    EXPECT_GT(S.clutter_segments, 10u);
+    std::array<std::array<double, 3>, 4> conf{};
+    double inter = 0, uni = 0;
+    for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+      double a = face_area(mesh, f);
+      conf[cls[f]][std::clamp(S.label[f], 0, 2)] += a;
+      bool tb = cls[f] == 1, pb = S.label[f] == 1;
+      if (tb && pb) inter += a;
+      if (tb || pb) uni += a;
+    }
+    double tree_area = conf[2][0] + conf[2][1] + conf[2][2], car_area = conf[3][0] + conf[3][1] + conf[3][2];
+    std::printf("clutter scene (%s bare earth): %zu faces, %zu buildings, building IoU %.4f, tree label 2 %.3f (1: %.3f), "
+                "car label 2 %.3f (0: %.3f, 1: %.3f)\n", given ? "given" : "estimated", mesh.num_faces(), S.buildings,
+                inter / uni, conf[2][2] / tree_area, conf[2][1] / tree_area, conf[3][2] / car_area, conf[3][0] / car_area,
+                conf[3][1] / car_area);
+    for (int t = 0; t < 4; ++t) std::printf("  true %d: %.1f %.1f %.1f m2\n", t, conf[t][0], conf[t][1], conf[t][2]);
+    // instances: each true building one instance (its dominant one, distinct), no other instance
+    std::map<int, std::map<int, double>> inst;  // true building -> instance -> area
+    std::map<int, std::array<double, 4>> by_inst;  // instance -> area per true class
+    for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+      double a = face_area(mesh, f);
+      if (bid[f] >= 0 && cls[f] == 1) inst[bid[f]][S.building[f]] += a;
+      if (S.building[f] >= 0) by_inst[S.building[f]][cls[f]] += a;
+    }
+    std::set<int> used;
+    for (auto& [b, m] : inst) {
+      int best = -1; double ba = 0;
+      for (auto& [id, a] : m) if (id >= 0 && a > ba) { ba = a; best = id; }
+      EXPECT_GE(best, 0) << "building " << b;
+      EXPECT_TRUE(used.insert(best).second) << "two buildings share instance " << best;
+    }
+    std::map<int, std::array<double, 3>> per_tree;
+    for (std::size_t f = 0; f < mesh.num_faces(); ++f)
+      if (bid[f] <= -2) per_tree[-2 - bid[f]][std::clamp(S.label[f], 0, 2)] += face_area(mesh, f);
+    for (auto& [t, a] : per_tree) std::printf("  tree %d: label 0 %.1f, 1 %.1f, 2 %.1f m2\n", t, a[0], a[1], a[2]);
+    for (auto& [id, a] : by_inst) {
+      std::printf("  instance %d: ground %.1f building %.1f tree %.1f car %.1f m2\n", id, a[0], a[1], a[2], a[3]);
+      EXPECT_GT(a[1], 4 * (a[2] + a[3])) << "instance " << id << " is mostly clutter";
+    }
+    EXPECT_EQ(S.buildings, sc.bldgs.size());
+    EXPECT_GE(inter / uni, 0.97);
+    EXPECT_GE(conf[2][2] / tree_area, 0.90);
+    EXPECT_LT(conf[2][1] / tree_area, 0.05);
+    EXPECT_GE(conf[3][2] / car_area, 0.90);
+  }
 }
 
 }  // namespace

@@ -11,7 +11,7 @@
 ///     from dihedral angles (concave creases are cheap to cut);
 ///  4. planes of the non-ground faces: region growing, graph-cut boundary refinement
 ///     (multi-label alpha-expansion or sequential binary cuts), merge of near-coplanar neighbours,
-///     absorption of tiny segments;
+///     absorption of tiny segments; curved segments (quadric fit: tree crowns, blobs) are clutter;
 ///  5. instances: connected groups of planar non-ground faces with a wall or enough height.
 #include <owt/io.hpp>
 #include <owt/mesh.hpp>
@@ -88,6 +88,16 @@ struct SegmentParams {
   RefineMethod refine = RefineMethod::binary;
   double refine_smoothness = 1.0;   ///< pairwise weight in the refinement (per m of edge)
   int refine_band = 4;              ///< binary cuts: rings of faces either side of a boundary
+  // --- clutter (trees, cars, blobs: label 2) ---
+  /// A planar segment whose quadric fit (w = a u² + b uv + c v² + ... in its plane's frame) has
+  /// a principal curvature radius below this (m) is not a plane but clutter: the region growing
+  /// tiles a tree crown or a blob with small curved patches (radii 3-15 m), while walls and roofs,
+  /// noisy or with rounded edges, fit with radii > 100 m (docs/segment.md). 0 = off.
+  double clutter_max_radius = 25.0;
+  /// Segments at least this large (m²) stay planes whatever their curvature (a bent or bulging
+  /// real wall / roof): the region growing cannot tile a crown of radius below ~10 m with
+  /// patches this large (tree patches measured up to 19 m², docs/segment.md).
+  double clutter_max_area = 30.0;
   // --- buildings ---
   double building_min_area = 10.0;  ///< planar area (m²) of a building instance
   double building_min_height = 2.5; ///< top above the bare earth (m) of a building instance
@@ -117,6 +127,7 @@ struct Segmentation {
   std::size_t ground_faces = 0, building_faces = 0, other_faces = 0;
   std::size_t buildings = 0, walls = 0, roofs = 0;
   std::size_t initial_planes = 0, wall_seed_planes = 0;
+  std::size_t clutter_segments = 0;  ///< planar segments dropped as curved clutter
   double maxflow = 0;             ///< value of the ground cut
   bool bare_earth_estimated = false;
   BareEarth bare_earth;           ///< the one used

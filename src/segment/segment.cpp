@@ -1,6 +1,7 @@
 /// The segmentation pipeline (docs/segment.md): face dual graph with Katz–Tal capacities,
 /// deterministic plane region growing, ground min-cut, plane refinement (alpha-expansion or
-/// sequential binary cuts), merging/absorbing segments, building instances, segmented.ply.
+/// sequential binary cuts), merging/absorbing segments, curved clutter segments (quadric fit),
+/// building instances, segmented.ply.
 #include "segment/segment_internal.hpp"
 
 #include <owt/error.hpp>
@@ -420,12 +421,87 @@ void refine_planes(const DualGraph& g, const SegmentParams& P, const std::vector
   }
 }
 
+/// Principal curvatures (1/m) of a quadric w = a u² + b uv + c v² + d u + e v + f fitted (area
+/// weighted least squares) to the face centroids of each region, in the frame of its plane
+/// (u, v along the plane, w along its normal, origin at the area centroid). Regions of fewer than
+/// `min_faces` faces get {0, 0}. Per region: {smaller |κ|, larger |κ|}.
+std::vector<std::array<double, 2>> region_curvatures(const DualGraph& g, const std::vector<int32_t>& seg,
+                                                     const std::vector<Region>& regions, std::size_t min_faces) {
+  const std::size_t R = regions.size();
+  struct Frame { Vec3 o, t1, t2, n; double scale = 1; };
+  std::vector<Frame> fr(R);
+  for (std::size_t r = 0; r < R; ++r) {
+    const Region& rg = regions[r];
+    Frame& F = fr[r];
+    F.n = rg.n;
+    F.o = rg.a > 0 ? rg.sc / rg.a : Vec3{};
+    Vec3 a = std::fabs(F.n.z) < 0.9 ? Vec3{0, 0, 1} : Vec3{1, 0, 0};
+    F.t1 = normalized(cross(a, F.n));
+    F.t2 = cross(F.n, F.t1);
+    F.scale = std::max(0.5 * norm(rg.box.extent()), 1e-3);  // conditions the normal equations
+  }
+  // normal equations A p = b over the basis (u², uv, v², u, v, 1) in scaled coordinates
+  std::vector<std::array<double, 36>> A(R);
+  std::vector<std::array<double, 6>> B(R);
+  std::vector<std::size_t> count(R, 0);
+  for (auto& a : A) a.fill(0);
+  for (auto& b : B) b.fill(0);
+  for (std::size_t f = 0; f < g.n; ++f) {
+    const int32_t r = seg[f];
+    if (r < 0) continue;
+    const Frame& F = fr[r];
+    const Vec3 q = g.cen[f] - F.o;
+    const double u = dot(q, F.t1) / F.scale, v = dot(q, F.t2) / F.scale, w = dot(q, F.n) / F.scale, wt = g.area[f];
+    const double phi[6] = {u * u, u * v, v * v, u, v, 1};
+    for (int i = 0; i < 6; ++i) {
+      for (int j = 0; j < 6; ++j) A[r][i * 6 + j] += wt * phi[i] * phi[j];
+      B[r][i] += wt * phi[i] * w;
+    }
+    ++count[r];
+  }
+  std::vector<std::array<double, 2>> out(R, {0.0, 0.0});
+  for (std::size_t r = 0; r < R; ++r) {
+    if (count[r] < std::max<std::size_t>(min_faces, 6)) continue;
+    auto& M = A[r];
+    auto& y = B[r];
+    double tr = 0;
+    for (int i = 0; i < 6; ++i) tr += M[i * 6 + i];
+    for (int i = 0; i < 6; ++i) M[i * 6 + i] += 1e-9 * tr;  // tiny ridge against degenerate layouts
+    bool ok = true;
+    for (int c = 0; c < 6 && ok; ++c) {  // Gaussian elimination, partial pivoting
+      int piv = c;
+      for (int i = c + 1; i < 6; ++i) if (std::fabs(M[i * 6 + c]) > std::fabs(M[piv * 6 + c])) piv = i;
+      if (std::fabs(M[piv * 6 + c]) < 1e-300) { ok = false; break; }
+      if (piv != c) { for (int j = 0; j < 6; ++j) std::swap(M[c * 6 + j], M[piv * 6 + j]); std::swap(y[c], y[piv]); }
+      for (int i = c + 1; i < 6; ++i) {
+        const double m = M[i * 6 + c] / M[c * 6 + c];
+        for (int j = c; j < 6; ++j) M[i * 6 + j] -= m * M[c * 6 + j];
+        y[i] -= m * y[c];
+      }
+    }
+    if (!ok) continue;
+    double x[6];
+    for (int i = 5; i >= 0; --i) {
+      double t = y[i];
+      for (int j = i + 1; j < 6; ++j) t -= M[i * 6 + j] * x[j];
+      x[i] = t / M[i * 6 + i];
+    }
+    // Hessian of w(u, v) in metres: [[2a, b], [b, 2c]] / scale
+    const double h11 = 2 * x[0] / fr[r].scale, h12 = x[1] / fr[r].scale, h22 = 2 * x[2] / fr[r].scale;
+    const double m = 0.5 * (h11 + h22), dsc = std::sqrt(0.25 * (h11 - h22) * (h11 - h22) + h12 * h12);
+    const double k1 = std::fabs(m - dsc), k2 = std::fabs(m + dsc);
+    out[r] = {std::min(k1, k2), std::max(k1, k2)};
+  }
+  return out;
+}
+
 void check_params(const SegmentParams& p) {
   auto pos = [](double v) { return v > 0 && std::isfinite(v); };
   if (!pos(p.plane_distance) || !pos(p.plane_angle_deg) || p.plane_angle_deg >= 90 || !pos(p.ground_height_sigma) ||
       !(p.min_plane_area >= 0) || !(p.wall_max_nz > 0 && p.wall_max_nz < 1) || !(p.wall_min_height >= 0) ||
       !(p.ground_smoothness >= 0) || !(p.refine_smoothness >= 0) || !(p.convex_eta > 0 && p.convex_eta <= 1) ||
       !(p.absorb_area >= 0) || !(p.absorb_distance >= 0) || !(p.merge_angle_deg >= 0) || !(p.merge_distance >= 0) ||
+      !(p.clutter_max_radius >= 0) || !(p.clutter_max_area >= 0) ||
       p.refine_band < 0 || !(p.building_min_area >= 0) || !(p.ground_seed_height > 0) || p.threads < 0)
     throw UsageError("segment: invalid parameters (distances, areas and angles must be positive; angles < 90°; threads >= 0)");
 }
@@ -586,6 +662,18 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
     }
     rebuild_regions(g, seg, regions);
   }
+  // clutter: curved segments (tree crowns, blobs) are not planes; their faces lose the segment and
+  // end as label 2 (absorption is over, and refinement only moves faces between building segments)
+  if (P.clutter_max_radius > 0 && !regions.empty()) {
+    const auto curv = region_curvatures(g, seg, regions, 12);
+    std::vector<uint8_t> curved(regions.size(), 0);
+    for (std::size_t r = 0; r < regions.size(); ++r) {
+      curved[r] = curv[r][1] * P.clutter_max_radius > 1 && regions[r].a < P.clutter_max_area;
+      S.clutter_segments += curved[r];
+    }
+    for (auto& sg : seg) if (sg >= 0 && curved[sg]) sg = -1;
+    rebuild_regions(g, seg, regions);
+  }
   S.seconds_planes = since(t0);
 
   // 5. instances: connected groups of segmented faces
@@ -652,12 +740,12 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   }
   S.seconds_total = since(t_start);
   if (verbosity() >= Verbosity::verbose) {
-    char buf[400];
+    char buf[512];
     std::snprintf(buf, sizeof buf,
                   "segment: %zu faces, %s bare earth %.2f s, graph %.2f s, initial planes %.2f s, ground cut %.2f s, "
-                  "planes %.2f s, instances %.2f s, refine %.2f s, total %.2f s",
+                  "planes %.2f s (%zu curved clutter segments dropped), instances %.2f s, refine %.2f s, total %.2f s",
                   n, S.bare_earth_estimated ? "estimated" : "given", S.seconds_bare_earth, S.seconds_graph,
-                  S.seconds_initial, S.seconds_maxflow, S.seconds_planes, S.seconds_instances, S.seconds_refine,
+                  S.seconds_initial, S.seconds_maxflow, S.seconds_planes, S.clutter_segments, S.seconds_instances, S.seconds_refine,
                   S.seconds_total);
     log_verbose(buf);
   }
@@ -702,6 +790,7 @@ nlohmann::json segmentation_counts(const Segmentation& s) {
           {"roofs", s.roofs},
           {"initial_planes", s.initial_planes},
           {"wall_seed_planes", s.wall_seed_planes},
+          {"clutter_segments", s.clutter_segments},
           {"maxflow", s.maxflow},
           {"bare_earth_estimated", s.bare_earth_estimated},
           {"seconds_bare_earth", s.seconds_bare_earth},

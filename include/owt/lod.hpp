@@ -5,6 +5,7 @@
 #include <owt/georef.hpp>
 #include <owt/segment.hpp>
 #include <owt/soup.hpp>
+#include <owt/texture.hpp>
 
 #include <string>
 #include <vector>
@@ -22,9 +23,17 @@ struct LodParams {
   /// region with a refitted plane.
   double coplanar_angle_deg = 10.0;
   double coplanar_distance = 0.3;
+  /// Wall planes whose normal is within this many degrees of horizontal are made exactly
+  /// vertical through the area centroid of their faces (0 = off).
+  double vertical_wall_deg = 5.0;
   /// Boundary runs (consecutive edges against the same neighbour region) shorter than this (m)
   /// are noise and join their neighbours; > 0.
   double min_run_length = 0.3;
+  /// The ground plane of a building is horizontal at this quantile of the heights of its seam
+  /// against the ground (0 = lowest, 0.5 = median). Low: on sloped terrain a building's floor
+  /// (and the foot of its walls) is at the lowest terrain point of its footprint, as in the
+  /// truth of both synthetic generators; not 0, so one low outlier edge does not set it.
+  double ground_quantile = 0.05;
   /// Mesh boundary edges (holes, cracks) lower than this (m) above the ground seam height count
   /// as ground seam; higher ones are gaps that join their neighbouring runs.
   double ground_gap_height = 0.5;
@@ -72,6 +81,13 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
 /// `simplify` metres to the chord of their neighbours dropped) from z0 to z1 (> z0).
 /// Status "fallback"; empty polygons when the hull is degenerate.
 BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double z1, double simplify = 0.2);
+
+/// The texture of a model as the run stage writes it: an atlas of the model's own triangles
+/// (make_atlas_uvs, no segment seeds) baked from `source` (the original textured soup; its
+/// textures decoded in `source_textures`) with `params` (texel size, ray distance, ...).
+/// Throws UsageError for a model without geometry.
+TexturedMesh texture_model(const BuildingModel& model, const TriangleSoup& source,
+                           const std::vector<Image>& source_textures, const TextureParams& params = {});
 
 /// Writes CityJSON 2.0: one Building per model with polygons (status ok or fallback), geometry
 /// LoD 2.2 Solid with semantic surfaces; `transform` scale 0.001 and translate = georef origin +

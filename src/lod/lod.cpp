@@ -223,8 +223,15 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
   }
   if (!zs_ground.empty()) zs.swap(zs_ground);
   if (zs.empty()) return "no outline against the ground";
+  // The ground plane at the ground_quantile of the seam heights; mesh gaps are judged against
+  // the median seam height (on sloped terrain the seam rises above the low ground plane).
   std::nth_element(zs.begin(), zs.begin() + zs.size() / 2, zs.end());
-  *ground_z = zs[zs.size() / 2];
+  const double seam_median = zs[zs.size() / 2];
+  {
+    const std::size_t k = std::size_t(std::lround(prm.ground_quantile * double(zs.size() - 1)));
+    std::nth_element(zs.begin(), zs.begin() + k, zs.end());
+    *ground_z = zs[k];
+  }
 
   // Boundary edges per segment (label = neighbour region) and of the outline (label = own
   // segment). Mesh boundary edges (holes, cracks along creases) are gaps: near the ground they
@@ -244,7 +251,7 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
         nr = region(it->second);
       } else {
         gap = true;
-        nr = 0.5 * (pos[u].z + pos[v].z) - *ground_z < prm.ground_gap_height ? kGround : kNone;
+        nr = 0.5 * (pos[u].z + pos[v].z) - seam_median < prm.ground_gap_height ? kGround : kNone;
       }
       if (nr != r) seg_edges[r].push_back({u, v, nr, gap});
       if (nr == kGround) outline.push_back({u, v, r, gap});
@@ -519,9 +526,10 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
   if (!(params.min_run_length > 0) || !(params.corner_merge_distance >= 0) || !(params.max_corner_shift > 0) ||
       !(params.planarity_tolerance > 0) || !(params.corner_regularization >= 0) || params.fill_rings < 0 ||
       !(params.fill_max_distance >= 0) || !(params.footprint_simplify >= 0) ||
-      !(params.coplanar_angle_deg >= 0) || !(params.coplanar_distance >= 0))
+      !(params.coplanar_angle_deg >= 0) || !(params.coplanar_distance >= 0) ||
+      !(params.ground_quantile >= 0 && params.ground_quantile <= 1) || !(params.vertical_wall_deg >= 0))
     throw UsageError("lod: bad parameters (min_run_length, max_corner_shift, planarity_tolerance > 0; "
-                     "corner_merge_distance, corner_regularization, fill_rings, fill_max_distance, footprint_simplify, coplanar_angle_deg, coplanar_distance >= 0)");
+                     "corner_merge_distance, corner_regularization, fill_rings, fill_max_distance, footprint_simplify, coplanar_angle_deg, coplanar_distance, vertical_wall_deg >= 0; ground_quantile in [0, 1])");
   const std::size_t nf = soup.num_faces();
   if (seg.label.size() != nf || seg.segment.size() != nf || seg.building.size() != nf)
     throw UsageError("lod: the segmentation has " + std::to_string(seg.label.size()) + " labels for " +
@@ -642,6 +650,29 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
       }
     for (std::size_t f = 0; f < nf; ++f)
       if (fseg[f] >= 0) fseg[f] = groups.find(fseg[f]);
+  }
+  // Walls within vertical_wall_deg of vertical become exactly vertical, through the area
+  // centroid of their faces (a wall foot rounded by the remesher tilts the fitted plane).
+  if (params.vertical_wall_deg > 0) {
+    const std::size_t np = planes.size();
+    std::vector<Vec3> csum(np, Vec3{0, 0, 0});
+    std::vector<double> area(np, 0.0);
+    for (std::size_t f = 0; f < nf; ++f) {
+      if (fseg[f] < 0) continue;
+      const Vec3 a = soup.corner(f, 0), b2 = soup.corner(f, 1), c = soup.corner(f, 2);
+      const double ar = triangle_area(a, b2, c);
+      csum[fseg[f]] += ar * (a + b2 + c) / 3.0;
+      area[fseg[f]] += ar;
+    }
+    const double sin_max = std::sin(params.vertical_wall_deg * M_PI / 180.0);
+    for (std::size_t r = 0; r < np; ++r) {
+      if (planes[r].type != PlaneType::wall || !(area[r] > 0)) continue;
+      const Vec3 n = normalized(planes[r].n);
+      const Vec3 h{n.x, n.y, 0.0};
+      if (std::abs(n.z) >= sin_max || !(norm(h) > 0)) continue;
+      planes[r].n = normalized(h);
+      planes[r].d = -dot(planes[r].n, csum[r] / area[r]);
+    }
   }
   std::vector<std::vector<uint32_t>> faces(std::size_t(std::max(nb, 0)));
   for (std::size_t f = 0; f < nf; ++f)

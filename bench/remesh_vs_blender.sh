@@ -3,7 +3,7 @@
 # modifier, VOXEL mode, headless) on the same production and voxel size. Prints wall times,
 # peak memory, face counts and the ratio; with a truth folder, also the quality of both outputs.
 #   bench/remesh_vs_blender.sh [inset-dir] [voxel] [threads]
-# Default inset: the `bench` synth preset (seed 7, ~1.25M faces) generated into /tmp.
+# Blender runs with the same thread count (-t). Default inset: the `bench` synth preset (seed 7, ~1.25M faces) generated into /tmp.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 B=${OWT_BUILD_DIR:-build}/apps/owtbuild/owtbuild
@@ -21,7 +21,7 @@ trap 'rm -rf "$OUT"' EXIT
 read -r OWT_S OWT_KB < "$OUT/owt.time"
 OWT_FACES=$("$B" info "$OUT/owt.ply" --json --no-self-intersections | python3 -c 'import json,sys; print(json.load(sys.stdin)["faces"])')
 
-blender -b --factory-startup --python bench/blender_voxel_remesh.py -- "$INSET/production" "$VOXEL" "$OUT/blender.obj" \
+blender -b -t "$THREADS" --factory-startup --python bench/blender_voxel_remesh.py -- "$INSET/production" "$VOXEL" "$OUT/blender.obj" \
   > "$OUT/blender.log" 2>&1 || { tail -20 "$OUT/blender.log"; exit 1; }
 BL=$(grep '^BLENDER_RESULT ' "$OUT/blender.log" | sed 's/^BLENDER_RESULT //')
 

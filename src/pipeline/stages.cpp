@@ -134,10 +134,7 @@ LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, cons
     if (m.status != "failed") {
       try {
         // Texture: an atlas of the model's own faces, baked from the original photo texture.
-        std::vector<std::array<int, 2>> page_sizes;
-        TexturedMesh tm;
-        tm.soup = make_atlas_uvs(m.solid, texture, nullptr, &page_sizes);
-        tm.pages = bake(tm.soup, page_sizes, source, source_textures, texture, &tm.bake);
+        TexturedMesh tm = texture_model(m, source, source_textures, texture);
         const std::string dir = "buildings/" + std::to_string(m.id);
         write_textured_mesh(tm, fs_parent(out(dir + "/model.obj")), "model", extras_json);
         // Distance of the model to the remeshed surface of this building.

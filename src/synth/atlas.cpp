@@ -1,6 +1,11 @@
 /// Texture atlas of one tile: one chart per surface present in the tile (the ground projected
 /// on XY, each building face in its own plane frame, one small chart for defect faces), shelf
 /// packed; every texel is rendered from the true colour function at the 3D point it maps to.
+/// Charts and UVs come from the NOISY vertex positions projected into the surface's plane (as a
+/// photogrammetry texture is projected onto the reconstructed mesh): the colour at a point of a
+/// noisy face is the true colour of the surface point beneath it along the plane normal. (UVs
+/// from the clean positions would misregister the texture by the vertex noise within the plane,
+/// 1-2 cm, which on sharp patterns caps any bake at about 23 dB.)
 #include "synth/synth_internal.hpp"
 
 #include <algorithm>
@@ -80,7 +85,7 @@ TileTexture texture_tile(const Scene& sc, const TileMesh& tm) {
     Chart& c = charts[it->second];
     face_chart[f] = it->second;
     for (uint32_t v : tm.tris[f]) {
-      P2 m = chart_coords(c, tm.clean[v]);
+      P2 m = chart_coords(c, tm.pos[v]);
       c.x0 = std::min(c.x0, m[0]);
       c.y0 = std::min(c.y0, m[1]);
       c.x1 = std::max(c.x1, m[0]);
@@ -123,7 +128,7 @@ TileTexture texture_tile(const Scene& sc, const TileMesh& tm) {
         px = c.X + 2 + 4.0 * (k == 1) ;
         py = c.Y + 2 + 4.0 * (k == 2);
       } else {
-        P2 m = chart_coords(c, tm.clean[tm.tris[f][k]]);
+        P2 m = chart_coords(c, tm.pos[tm.tris[f][k]]);
         px = c.X + kPad + (m[0] - c.x0) / texel;
         py = c.Y + kPad + (m[1] - c.y0) / texel;
       }

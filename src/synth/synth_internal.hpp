@@ -194,7 +194,7 @@ struct TileMesh {
   std::string name;
   int ix = 0, iy = 0;
   std::array<double, 4> extent{};
-  std::vector<Vec3> clean;  ///< noise-free positions (for UVs)
+  std::vector<Vec3> clean;  ///< noise-free positions (before the vertex noise)
   std::vector<Vec3> pos;    ///< written positions (noise, rounded to 0.1 mm)
   std::vector<Tri> tris;
   std::vector<int> surface; ///< per face, see surface_code

@@ -6,6 +6,7 @@
 #include <owt/io.hpp>
 #include <owt/mesh.hpp>
 #include <owt/remesh.hpp>
+#include <owt/texture.hpp>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -154,4 +155,28 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
   for (auto& e : fs::directory_iterator(out))  // no staging left behind
     EXPECT_EQ(e.path().filename().string().find(".staging"), std::string::npos) << e.path();
   fs::remove_all(out);
+}
+
+// Issue 5 target on a synth inset: the remeshed sample retextured at the default 2 cm texel
+// scores >= 30 dB PSNR against the true surface colour with >= 99 % coverage.
+TEST(PipelineTexture, RemeshedSampleRetexturedMeetsPsnrAndCoverageTargets) {
+  owt::Ingested in = owt::read_input(kSample + "/production");
+  owt::RemeshParams rp;
+  rp.voxel_size = 0.1;  // 0.1 m keeps the test short; the texel is the default 2 cm
+  const owt::TriangleSoup remeshed = owt::soup_from_mesh(owt::remesh(in.soup, rp).mesh);
+  owt::TextureParams tp;
+  ASSERT_DOUBLE_EQ(tp.texel_size, 0.02);
+  owt::TexturedMesh tm = owt::retexture(remeshed, in.soup, tp);
+  const owt::Truth truth = owt::read_truth(kSample);
+  const owt::TextureQuality q = owt::texture_quality(tm.soup, tm.pages, owt::true_coloured_surface(truth));
+  EXPECT_GE(q.all.coverage, 0.99);
+  EXPECT_GE(q.all.psnr, 30.0);
+  EXPECT_GT(q.all.scored, 0.9 * q.all.samples);
+  bool has_wall = false;
+  for (const auto& [cls, st] : q.classes) {
+    std::printf("retextured sample %s: %.1f dB, coverage %.4f, %zu samples\n", cls.c_str(), st.psnr, st.coverage, st.scored);
+    has_wall = has_wall || (cls == "wall" && st.scored > 100);
+  }
+  EXPECT_TRUE(has_wall);  // the building's walls are in the measure, not only the easy ground
+  std::printf("retextured sample: %.1f dB, coverage %.4f\n", q.all.psnr, q.all.coverage);
 }

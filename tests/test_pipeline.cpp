@@ -102,7 +102,7 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
     EXPECT_GE(s["seconds"].get<double>(), 0.0);
     EXPECT_GT(s["peak_memory_mb"].get<double>(), 0.0);
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "segment", "texture", "plane_atlas", "lod"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "segment", "texture", "write", "plane_atlas", "lod"}));
   // segmented.ply: the same mesh with the three int face properties of the contract.
   owt::PlyMesh seg = owt::read_ply((out / "segmented.ply").string(), nullptr);
   ASSERT_EQ(seg.soup.num_faces(), m.soup.num_faces());

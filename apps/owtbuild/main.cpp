@@ -16,6 +16,7 @@
 #include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -284,8 +285,15 @@ int main(int argc, char** argv) {
       // Outputs are staged inside the output folder and moved into place only when every stage
       // succeeded.
       owt::OutputDir out(run_out);
-      owt::write_ply(out.path("remeshed.ply"), remeshed);
-      owt::write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation);
+      owt::StageTimer write_timer("write");
+      auto timed = [&](const char* name, const auto& fn) {
+        auto t0 = std::chrono::steady_clock::now();
+        fn();
+        write_timer.report().counts[std::string("seconds_") + name] =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      };
+      timed("remeshed_ply", [&] { owt::write_ply(out.path("remeshed.ply"), remeshed); });
+      timed("segmented_ply", [&] { owt::write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation); });
       nlohmann::json extras = nlohmann::json::object();
       if (in.georef.known()) {
         owt::Geodetic g = owt::local_to_geodetic(in.georef, {0, 0, 0});
@@ -294,7 +302,8 @@ int main(int argc, char** argv) {
                   {"origin_lat_lon_height", {g.lat_deg, g.lon_deg, g.height_m}}};
         report.extra["georeference"] = extras;
       }
-      owt::write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump());
+      timed("textured", [&] { owt::write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump()); });
+      report.stages.push_back(write_timer.finish());
       auto out_path = [&](const std::string& rel) { return out.path(rel); };
       owt::PlaneAtlasParams pap;
       pap.texel_size = texture_params.texel_size;

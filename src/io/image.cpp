@@ -72,7 +72,11 @@ void write_image(const std::string& path, const Image& image) {
     auto out = OIIO::ImageOutput::create(tmp);
     if (!out) throw std::runtime_error(path + ": cannot create image writer: " + OIIO::geterror());
     OIIO::ImageSpec spec(image.width, image.height, image.channels, OIIO::TypeDesc::UINT8);
-    spec.attribute("CompressionQuality", 92);
+    spec.attribute("CompressionQuality", 92);  // JPEG
+    // PNG: zlib level 3 and the single SUB row filter instead of level 6 with adaptive filters:
+    // a 4096^2 atlas page encodes about twice as fast, for files about 20 % larger.
+    spec.attribute("png:compressionLevel", 3);
+    spec.attribute("png:filter", 16);  // PNG_FILTER_SUB
     if (!out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, image.pixels.data()) || !out->close())
       throw std::runtime_error(path + ": cannot write image: " + out->geterror());
   });

@@ -11,6 +11,7 @@
 #include <owt/polygon.hpp>
 
 #include <cmath>
+#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -373,20 +374,65 @@ void write_obj(const std::string& path, const TriangleSoup& soup) {
     std::vector<char> buffer(1 << 20);
     std::setvbuf(f, buffer.data(), _IOFBF, buffer.size());
     if (have_materials) std::fprintf(f, "mtllib %s.mtl\n", stem.c_str());
-    for (const Vec3& v : soup.positions) std::fprintf(f, "v %.17g %.17g %.17g\n", v.x, v.y, v.z);
-    for (const Vec2f& t : soup.corner_uvs) std::fprintf(f, "vt %.9g %.9g\n", t.u, t.v);
+    // Numbers via std::to_chars (shortest text that reads back to the same value; several
+    // times faster than printf's %.17g) into a chunk that is flushed when nearly full.
+    std::string chunk;
+    chunk.reserve(1 << 20);
+    char num[64];
+    auto put = [&](const char* lit) { chunk += lit; };
+    auto put_num = [&](auto value) {
+      auto r = std::to_chars(num, num + sizeof num, value);
+      chunk.append(num, r.ptr);
+    };
+    auto flush = [&](bool force) {
+      if (force || chunk.size() > (1u << 20) - 256) {
+        std::fwrite(chunk.data(), 1, chunk.size(), f);
+        chunk.clear();
+      }
+    };
+    for (const Vec3& v : soup.positions) {
+      put("v ");
+      put_num(v.x);
+      put(" ");
+      put_num(v.y);
+      put(" ");
+      put_num(v.z);
+      put("\n");
+      flush(false);
+    }
+    for (const Vec2f& t : soup.corner_uvs) {
+      put("vt ");
+      put_num(t.u);
+      put(" ");
+      put_num(t.v);
+      put("\n");
+      flush(false);
+    }
     int32_t current = -2;
+    const bool uvs = soup.has_uvs();
     for (std::size_t i = 0; i < soup.triangles.size(); ++i) {
       if (have_materials && soup.face_material[i] != current) {
         current = soup.face_material[i];
-        if (current >= 0) std::fprintf(f, "usemtl %s\n", mtl_name(soup.materials[current].name).c_str());
+        if (current >= 0) {
+          put("usemtl ");
+          chunk += mtl_name(soup.materials[current].name);
+          put("\n");
+        }
       }
       const Tri& t = soup.triangles[i];
-      if (soup.has_uvs())
-        std::fprintf(f, "f %u/%zu %u/%zu %u/%zu\n", t[0] + 1, 3 * i + 1, t[1] + 1, 3 * i + 2, t[2] + 1, 3 * i + 3);
-      else
-        std::fprintf(f, "f %u %u %u\n", t[0] + 1, t[1] + 1, t[2] + 1);
+      put("f");
+      for (int k = 0; k < 3; ++k) {
+        put(" ");
+        put_num(t[k] + 1);
+        if (uvs) {
+          put("/");
+          put_num(3 * i + k + 1);
+        }
+      }
+      put("\n");
+      flush(false);
     }
+    flush(true);
     bool bad = std::ferror(f) != 0;
     if (std::fclose(f) != 0 || bad) throw std::runtime_error(tmp + ": write failed");
   });

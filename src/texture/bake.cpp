@@ -12,6 +12,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -234,16 +235,21 @@ void write_textured_mesh(TexturedMesh& mesh, const std::string& dir, const std::
   fs::create_directories(dir);
   if (mesh.pages.size() != mesh.soup.materials.size())
     throw UsageError("write_textured_mesh: pages and materials differ in number");
+  // Pages are PNG-encoded in parallel (zlib dominates the write of a multi-page atlas); then the
+  // OBJ (whose MTL refers to the PNGs) and the GLB (which embeds them) are written side by side.
+  std::vector<std::string> paths(mesh.pages.size());
+  for (std::size_t p = 0; p < mesh.pages.size(); ++p)
+    paths[p] = (fs::absolute(fs::path(dir)) / (stem + "_atlas" + std::to_string(p) + ".png")).lexically_normal().string();
   for (std::size_t p = 0; p < mesh.pages.size(); ++p) {
-    std::string name = stem + "_atlas" + std::to_string(p);
-    std::string path = (fs::absolute(fs::path(dir)) / (name + ".png")).lexically_normal().string();
-    write_image(path, mesh.pages[p]);
-    mesh.soup.materials[p].name = name;
-    mesh.soup.materials[p].texture_path = path;
+    mesh.soup.materials[p].name = stem + "_atlas" + std::to_string(p);
+    mesh.soup.materials[p].texture_path = paths[p];
     mesh.soup.materials[p].texture_data.reset();
   }
-  write_obj((fs::path(dir) / (stem + ".obj")).string(), mesh.soup);
+  tbb::parallel_for(std::size_t(0), mesh.pages.size(), [&](std::size_t p) { write_image(paths[p], mesh.pages[p]); });
+  tbb::task_group writers;
+  writers.run([&] { write_obj((fs::path(dir) / (stem + ".obj")).string(), mesh.soup); });
   write_glb((fs::path(dir) / (stem + ".glb")).string(), mesh.soup, extras_json, offset);
+  writers.wait();
 }
 
 }  // namespace owt

@@ -112,18 +112,7 @@ void parallel_for_index(std::size_t n, int threads, const std::function<void(std
 
 namespace {
 
-/// Counter-based random numbers (SplitMix64 finaliser): the same value for a (seed, index)
-/// whatever the thread count or the platform's <random>.
-uint64_t mix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-double unit_random(uint64_t seed, uint64_t index, uint64_t stream) {
-  const uint64_t h = mix64(mix64(seed * 0x2545F4914F6CDD1Dull + stream) ^ index);
-  return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);  // [0,1)
-}
+using eval_detail::unit_random;
 
 }  // namespace
 

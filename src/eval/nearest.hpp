@@ -1,15 +1,29 @@
 #pragma once
 /// Internal to src/eval: nearest-triangle queries on a soup (CGAL AABB tree behind a pimpl, so
-/// CGAL stays inside distance.cpp). The texture measures (texture.cpp) take the true surface point
+/// CGAL stays inside distance.cpp), and the counter-based random numbers of the samplers. The texture measures (texture.cpp) take the true surface point
 /// and face of each sample from it (closest point + face index, see docs/quality.md).
 #include <owt/soup.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <vector>
 
 namespace owt::eval_detail {
+
+/// Counter-based random numbers (SplitMix64 finaliser): the same value in [0, 1) for a
+/// (seed, index, stream) whatever the thread count or the platform's <random>.
+inline uint64_t mix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+inline double unit_random(uint64_t seed, uint64_t index, uint64_t stream) {
+  const uint64_t h = mix64(mix64(seed * 0x2545F4914F6CDD1Dull + stream) ^ index);
+  return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);
+}
 
 class NearestTriangle {
  public:

@@ -37,15 +37,6 @@ void add_face(ColouredSurface& cs, const TrueFace& f, int building) {
   cs.face_fn.insert(cs.face_fn.end(), n, fn);
 }
 
-uint64_t mix(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-double unit(uint64_t seed, uint64_t i, uint64_t stream) {
-  return double(mix(mix(seed * 0x2545F4914F6CDD1Dull + stream) ^ i) >> 11) * (1.0 / 9007199254740992.0);
-}
 
 struct Acc {
   double se = 0, ae = 0;
@@ -130,10 +121,10 @@ TextureQuality texture_quality(const TriangleSoup& textured, const std::vector<I
   std::vector<S> out(n);
   eval_detail::parallel_for_index(n, params.threads, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
-      const double u = (double(i) + unit(params.seed, i, 0)) / double(n) * total;
+      const double u = (double(i) + eval_detail::unit_random(params.seed, i, 0)) / double(n) * total;
       std::size_t f = std::size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin());
       if (f >= nf) f = last;
-      const double s = std::sqrt(unit(params.seed, i, 1)), r2 = unit(params.seed, i, 2);
+      const double s = std::sqrt(eval_detail::unit_random(params.seed, i, 1)), r2 = eval_detail::unit_random(params.seed, i, 2);
       const std::array<double, 3> bc{1 - s, s * (1 - r2), s * r2};
       const Vec3 p = textured.corner(f, 0) * bc[0] + textured.corner(f, 1) * bc[1] + textured.corner(f, 2) * bc[2];
       const auto hit = nearest.nearest(p);

@@ -111,20 +111,28 @@ std::vector<FaceRec> make_faces(const CentredSoup& s) {
 /// Uniform grid over face boxes, CSR by sorted cell key.
 class FaceGrid {
  public:
-  FaceGrid(const std::vector<FaceRec>& faces, float cell) : cell_(cell) {
-    std::vector<std::size_t> count(faces.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 4096), [&](const auto& r) {
+  using Range = std::pair<std::array<int, 3>, std::array<int, 3>>;  ///< inclusive cell range
+
+  /// Cells of size `cell` (world units) holding every face whose box overlaps them.
+  FaceGrid(const std::vector<FaceRec>& faces, float cell)
+      : FaceGrid(faces.size(), [&](std::size_t i) { return box_range(faces[i], cell); }) {
+    cell_ = cell;
+  }
+  /// Face i registered in the integer cells `range(i)` (for grids in other units, e.g. leaves).
+  template <class RangeFn>
+  FaceGrid(std::size_t nfaces, const RangeFn& range) {
+    std::vector<std::size_t> off(nfaces + 1, 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfaces, 4096), [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
-        auto [l, h] = range(faces[i]);
-        count[i] = std::size_t(h[0] - l[0] + 1) * (h[1] - l[1] + 1) * (h[2] - l[2] + 1);
+        auto [l, h] = range(i);
+        off[i + 1] = std::size_t(h[0] - l[0] + 1) * (h[1] - l[1] + 1) * (h[2] - l[2] + 1);
       }
     });
-    std::vector<std::size_t> off(faces.size() + 1, 0);
-    std::partial_sum(count.begin(), count.end(), off.begin() + 1);
+    std::partial_sum(off.begin(), off.end(), off.begin());
     std::vector<std::pair<uint64_t, uint32_t>> kv(off.back());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 4096), [&](const auto& r) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfaces, 4096), [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
-        auto [l, h] = range(faces[i]);
+        auto [l, h] = range(i);
         std::size_t o = off[i];
         for (int z = l[2]; z <= h[2]; ++z)
           for (int y = l[1]; y <= h[1]; ++y)
@@ -142,6 +150,15 @@ class FaceGrid {
     }
     begin_.push_back(uint32_t(kv.size()));
   }
+
+  /// Non-empty cells, in ascending (x, y, z) order: their integer coordinates and faces.
+  std::size_t cells() const { return keys_.size(); }
+  std::array<int, 3> cell_coord(std::size_t c) const {
+    const uint64_t k = keys_[c];
+    return {int((k >> 42) & 0x1fffff) - (1 << 20), int((k >> 21) & 0x1fffff) - (1 << 20), int(k & 0x1fffff) - (1 << 20)};
+  }
+  const uint32_t* cell_begin(std::size_t c) const { return faces_.data() + begin_[c]; }
+  const uint32_t* cell_end(std::size_t c) const { return faces_.data() + begin_[c + 1]; }
 
   /// Appends to `out` every face registered in a cell overlapping [lo, hi] (may repeat).
   void gather(const F3& lo, const F3& hi, std::vector<uint32_t>& out) const {
@@ -166,15 +183,15 @@ class FaceGrid {
     auto u = [](int v) { return uint64_t(uint32_t(v + (1 << 20)) & 0x1fffffu); };
     return u(x) << 42 | u(y) << 21 | u(z);
   }
-  std::pair<std::array<int, 3>, std::array<int, 3>> range(const FaceRec& f) const {
+  static Range box_range(const FaceRec& f, float cell) {
     std::array<int, 3> l, h;
     for (int k = 0; k < 3; ++k) {
-      l[k] = int(std::floor(f.lo[k] / cell_));
-      h[k] = int(std::floor(f.hi[k] / cell_));
+      l[k] = int(std::floor(f.lo[k] / cell));
+      h[k] = int(std::floor(f.hi[k] / cell));
     }
     return {l, h};
   }
-  float cell_;
+  float cell_ = 1;  ///< world size of a cell, for gather()
   std::vector<uint64_t> keys_;
   std::vector<uint32_t> begin_;
   std::vector<uint32_t> faces_;
@@ -522,41 +539,17 @@ Band make_band(const CentredSoup& soup, double voxel, double limit) {
   auto vrange = [&](const FaceRec& f, int k) {
     return std::pair<int, int>{int(std::floor((f.lo[k] - lim) * inv_h)), int(std::ceil((f.hi[k] + lim) * inv_h))};
   };
-  auto lkey = [](int x, int y, int z) {
-    auto u = [](int v) { return uint64_t(uint32_t((v >> 3) + (1 << 20)) & 0x1fffffu); };
-    return u(x) << 42 | u(y) << 21 | u(z);
-  };
-  // (leaf key, face) pairs for every leaf a grown face box overlaps, sorted by key.
-  std::vector<std::size_t> count(F.size() + 1, 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, F.size(), 4096), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
-      std::size_t c = 1;
-      for (int k = 0; k < 3; ++k) {
-        auto [a, b] = vrange(F[i], k);
-        c *= std::size_t((b >> 3) - (a >> 3) + 1);
-      }
-      count[i + 1] = c;
+  // Every leaf (8^3 voxels) a grown face box overlaps, with its faces.
+  const FaceGrid leaves(F.size(), [&](std::size_t i) {
+    FaceGrid::Range r;
+    for (int k = 0; k < 3; ++k) {
+      auto [a, b] = vrange(F[i], k);
+      r.first[k] = a >> 3;  // arithmetic shift: floor division for negative indices too
+      r.second[k] = b >> 3;
     }
+    return r;
   });
-  std::partial_sum(count.begin(), count.end(), count.begin());
-  std::vector<std::pair<uint64_t, uint32_t>> kv(count.back());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, F.size(), 4096), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
-      auto [x0, x1] = vrange(F[i], 0);
-      auto [y0, y1] = vrange(F[i], 1);
-      auto [z0, z1] = vrange(F[i], 2);
-      std::size_t o = count[i];
-      for (int x = x0 >> 3; x <= x1 >> 3; ++x)
-        for (int y = y0 >> 3; y <= y1 >> 3; ++y)
-          for (int z = z0 >> 3; z <= z1 >> 3; ++z) kv[o++] = {lkey(x * 8, y * 8, z * 8), uint32_t(i)};
-    }
-  });
-  tbb::parallel_sort(kv.begin(), kv.end());
-  std::vector<std::size_t> lbeg;
-  for (std::size_t i = 0; i < kv.size(); ++i)
-    if (i == 0 || kv[i].first != kv[i - 1].first) lbeg.push_back(i);
-  lbeg.push_back(kv.size());
-  const std::size_t nleaves = lbeg.size() - 1;
+  const std::size_t nleaves = leaves.cells();
 
   // Per leaf: minimum exact distance over its faces, voxel by voxel inside each grown face box;
   // the distance to the face's plane bounds the exact distance from below and prunes most tests.
@@ -565,15 +558,12 @@ Band make_band(const CentredSoup& soup, double voxel, double limit) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nleaves, 8), [&](const auto& r) {
     float d2[512];
     for (std::size_t l = r.begin(); l < r.end(); ++l) {
-      std::array<int32_t, 3> o;
-      const uint64_t key = kv[lbeg[l]].first;
-      o[0] = (int32_t((key >> 42) & 0x1fffff) - (1 << 20)) * 8;
-      o[1] = (int32_t((key >> 21) & 0x1fffff) - (1 << 20)) * 8;
-      o[2] = (int32_t(key & 0x1fffff) - (1 << 20)) * 8;
+      const std::array<int, 3> c = leaves.cell_coord(l);
+      const std::array<int32_t, 3> o = {c[0] * 8, c[1] * 8, c[2] * 8};
       origin[l] = o;
       std::fill(d2, d2 + 512, lim2);
-      for (std::size_t j = lbeg[l]; j < lbeg[l + 1]; ++j) {
-        const FaceRec& f = F[kv[j].second];
+      for (const uint32_t* fi = leaves.cell_begin(l); fi != leaves.cell_end(l); ++fi) {
+        const FaceRec& f = F[*fi];
         int lo[3], hi[3];
         for (int k = 0; k < 3; ++k) {
           auto [a, b] = vrange(f, k);
@@ -608,7 +598,6 @@ Band make_band(const CentredSoup& soup, double voxel, double limit) {
         if (d2[i] < lim2) out.push_back({uint16_t(i), std::sqrt(d2[i])});
     }
   });
-  kv = {};
   // Flatten, dropping empty leaves.
   std::size_t np = 0, nl = 0;
   for (const auto& v : found) {

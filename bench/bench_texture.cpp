@@ -7,6 +7,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <memory>
+
 #include <cmath>
 #include <filesystem>
 
@@ -82,7 +84,11 @@ void BM_Bake(benchmark::State& state) {
   p.packets = state.range(1) != 0;
   BakeStats st;
   for (auto _ : state) {
-    auto pages = bake(s.dst, s.pages, s.src, s.tex, p, &st);
+    // A fresh Source per iteration: the bake builds its BVH, as the first bake of a run does.
+    state.PauseTiming();
+    auto source = std::make_unique<Source>(s.src, s.tex, Georef{}, p.threads);
+    state.ResumeTiming();
+    auto pages = bake(s.dst, s.pages, *source, p, &st);
     benchmark::DoNotOptimize(pages.data());
   }
   state.counters["texels"] = double(st.texels);

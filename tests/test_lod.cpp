@@ -411,7 +411,7 @@ TEST(Lod, BadInputIsRejected) {
   p.vertical_wall_deg = -1;
   EXPECT_THROW(owt::build_models(s.soup, s.seg, p), owt::UsageError);
   owt::BuildingModel empty;
-  EXPECT_THROW(owt::texture_model(empty, s.soup, {}), owt::UsageError);
+  EXPECT_THROW(owt::texture_model(empty, owt::Source(s.soup), {}), owt::UsageError);
   // No building: no models.
   Scene g;
   g.ground(0, 0, 10, 10, {});
@@ -558,7 +558,7 @@ static void expect_issue6_targets(const std::string& dir, const std::optional<st
   }
   ASSERT_FALSE(expected.empty());
   ASSERT_EQ(models.size(), expected.size()) << "buildings lost or merged";
-  const std::vector<owt::Image> source_textures = owt::load_textures(source);
+  const owt::Source source_view(source);
   std::vector<int> hits(truth.buildings.size(), 0);
   for (const auto& m : models) {
     ASSERT_EQ(m.status, "ok") << "building " << m.id << ": " << m.reason;
@@ -601,7 +601,7 @@ static void expect_issue6_targets(const std::string& dir, const std::optional<st
     owt::TextureQuality q;
     const bool texture = std::size_t(m.id) < textured;
     if (texture) {
-      const owt::TexturedMesh tm = owt::texture_model(m, source, source_textures, owt::TextureParams{});
+      const owt::TexturedMesh tm = owt::texture_model(m, source_view, owt::TextureParams{});
       owt::TextureEvalParams tp;
       tp.max_distance = INFINITY;  // as `owtbuild eval --what lod`: every model sample is scored
       q = owt::texture_quality(tm.soup, tm.pages, owt::true_coloured_building(tb), tp);
@@ -647,241 +647,3 @@ TEST(Lod, IssueTargetsOnEasyInsetCrop) {
   expect_issue6_targets(dir.path.string(), std::array<double, 4>{18, 32, 79, 60}, 1);
 }
 
-// Survey (not run by default): tiny synth insets of several seeds through the whole pipeline.
-// Environment: OWT_LOD_SURVEY = "<preset> <first seed> <last seed> <voxel>" (default tiny 1 12 0.1).
-TEST(Lod, DISABLED_SurveySynthSeeds) {
-  std::string preset = "tiny";
-  uint64_t first = 1, last = 12;
-  double voxel = 0.1;
-  if (const char* e = std::getenv("OWT_LOD_SURVEY")) std::istringstream(e) >> preset >> first >> last >> voxel;
-  // A preset starting with '/' is an inset folder (production/, bare_earth.obj, truth/) or, for a
-  // .ply path, a mesh without truth (estimated bare earth; statuses only).
-  const bool folder = !preset.empty() && preset[0] == '/';
-  if (folder) last = first;
-  for (uint64_t seed = first; seed <= last; ++seed) {
-    owt_test::TempDir tmp;
-    const std::string root = folder ? preset : tmp.path.string();
-    if (!folder) {
-      owt::SynthParams sp;
-      sp.seed = seed;
-      sp.preset = preset;
-      sp.threads = 2;
-      owt::write_synth_inset(root, sp);
-    }
-    const bool ply = root.size() > 4 && root.substr(root.size() - 4) == ".ply";
-    owt::RemeshParams rp;
-    rp.voxel_size = voxel;
-    rp.threads = 2;
-    const owt::TriangleSoup mesh =
-        owt::soup_from_mesh(owt::remesh(owt::read_input(ply ? root : root + "/production").soup, rp).mesh);
-    owt::BareEarth be;
-    if (!ply) be = owt::read_bare_earth(root + "/bare_earth.obj");
-    const owt::Segmentation seg = owt::segment_mesh(mesh, ply ? nullptr : &be);
-    // OWT_LOD_VARIANTS = "<ground_quantile>,<vertical_wall_deg> ..." (default: the defaults).
-    std::vector<std::pair<double, double>> variants;
-    {
-      std::string text = std::getenv("OWT_LOD_VARIANTS") ? std::getenv("OWT_LOD_VARIANTS") : "";
-      std::replace(text.begin(), text.end(), ',', ' ');
-      std::istringstream qs(text);
-      for (double q, v; qs >> q >> v;) variants.push_back({q, v});
-      if (variants.empty()) variants.push_back({owt::LodParams{}.ground_quantile, owt::LodParams{}.vertical_wall_deg});
-    }
-    for (const auto& [quantile, vertical] : variants) {
-    owt::LodParams lp;
-    lp.ground_quantile = quantile;
-    lp.vertical_wall_deg = vertical;
-    std::cout << "[survey] ground_quantile " << quantile << " vertical_wall_deg " << vertical << "\n";
-    const auto t0 = std::chrono::steady_clock::now();
-    const auto models = owt::build_models(mesh, seg, lp);
-    std::cout << "[survey] " << mesh.num_faces() << " faces, build_models "
-              << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s\n";
-    if (ply) {
-      for (const auto& m : models)
-        std::cout << "[survey] " << root << " building " << m.id << ": " << m.status << " (" << m.reason
-                  << ") polygons " << m.polygons.size() << " volume " << m.volume << "\n";
-      continue;
-    }
-    const owt::Truth truth = owt::read_truth(root + "/truth");
-    const auto tj = nlohmann::json::parse(owt_test::slurp(root + "/truth/truth.json"));
-    for (const auto& m : models) {
-      double best = INFINITY, haus = 0;
-      std::size_t tf = 0;
-      std::string kind;
-      for (std::size_t i = 0; i < truth.buildings.size(); ++i) {
-        const auto ts = owt::true_building_solid(truth.buildings[i]);
-        if (m.solid.triangles.empty()) break;
-        const auto d = owt::symmetric_distance(m.solid, ts);
-        if (d.both.rms < best) {
-          best = d.both.rms;
-          haus = std::max(d.a_to_b.max, d.b_to_a.max);
-          tf = truth.buildings[i].faces.size();
-          const auto& jb = tj["buildings"][i];
-          kind = jb.value("shape", std::string("?")) + "/" + jb.value("roof_type", std::string("?"));
-        }
-      }
-      std::cout << "[survey] seed " << seed << " " << kind << " building " << m.id << ": " << m.status << " ("
-                << m.reason << ") polygons " << m.polygons.size() << "/" << tf << " rms " << best << " hausdorff "
-                << haus << " volume " << m.volume << "\n";
-    }
-    }
-  }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Texture diagnosis of the low-poly models (not run by default). OWT_LOD_TEXTURE = "<inset dir>
-// <run dir>" (the run folder of `owtbuild run` on that inset). Per model: its texture as written,
-// the source tiles' own texture on that building (the ceiling of any bake from them), re-bakes
-// of the model geometry at other texel sizes, and a perfect bake of the model geometry (every
-// texel the true colour at the nearest true point) at 2 cm.
-namespace {
-
-Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = owt::dot(ab, ap), d2 = owt::dot(ac, ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Vec3 bp = p - b;
-  const double d3 = owt::dot(ab, bp), d4 = owt::dot(ac, bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
-  const Vec3 cp = p - c;
-  const double d5 = owt::dot(ab, cp), d6 = owt::dot(ac, cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  const double den = 1.0 / (va + vb + vc);
-  return a + ab * (vb * den) + ac * (vc * den);
-}
-
-/// The true colour at the point of `truth` nearest to p.
-std::array<float, 3> true_colour_near(const owt::ColouredSurface& truth, const Vec3& p) {
-  double best = INFINITY;
-  std::size_t bf = 0;
-  Vec3 bq{0, 0, 0};
-  for (std::size_t f = 0; f < truth.soup.num_faces(); ++f) {
-    const Vec3 q = closest_on_triangle(p, truth.soup.corner(f, 0), truth.soup.corner(f, 1), truth.soup.corner(f, 2));
-    const double d = owt::norm(q - p);
-    if (d < best) { best = d; bf = f; bq = q; }
-  }
-  return truth.fns[truth.face_fn[bf]](bq);
-}
-
-/// Pages of `atlas` (corner UVs, face_material = page) with every texel within 2 texels of a
-/// face set to the true colour at the nearest true point to where the texel maps on that face.
-std::vector<owt::Image> perfect_bake(const owt::TriangleSoup& atlas, const std::vector<std::array<int, 2>>& sizes,
-                                     const owt::ColouredSurface& truth) {
-  std::vector<owt::Image> pages(sizes.size());
-  std::vector<std::vector<float>> dist(sizes.size());
-  for (std::size_t i = 0; i < sizes.size(); ++i) {
-    pages[i].width = sizes[i][0];
-    pages[i].height = sizes[i][1];
-    pages[i].channels = 3;
-    pages[i].pixels.assign(std::size_t(sizes[i][0]) * sizes[i][1] * 3, 0);
-    dist[i].assign(std::size_t(sizes[i][0]) * sizes[i][1], 1e9f);
-  }
-  for (std::size_t f = 0; f < atlas.num_faces(); ++f) {
-    const int pg = atlas.face_material[f];
-    owt::Image& img = pages[pg];
-    const int W = img.width, H = img.height;
-    double x[3], y[3];
-    for (int k = 0; k < 3; ++k) {
-      x[k] = atlas.corner_uvs[3 * f + k].u * W - 0.5;
-      y[k] = (1.0 - atlas.corner_uvs[3 * f + k].v) * H - 0.5;
-    }
-    const double det = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
-    if (std::abs(det) < 1e-12) continue;
-    const int x0 = std::max(0, int(std::floor(std::min({x[0], x[1], x[2]}))) - 2);
-    const int x1 = std::min(W - 1, int(std::ceil(std::max({x[0], x[1], x[2]}))) + 2);
-    const int y0 = std::max(0, int(std::floor(std::min({y[0], y[1], y[2]}))) - 2);
-    const int y1 = std::min(H - 1, int(std::ceil(std::max({y[0], y[1], y[2]}))) + 2);
-    for (int py = y0; py <= y1; ++py)
-      for (int px = x0; px <= x1; ++px) {
-        const double b1 = ((px - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (py - y[0])) / det;
-        const double b2 = ((x[1] - x[0]) * (py - y[0]) - (px - x[0]) * (y[1] - y[0])) / det;
-        const double b0 = 1 - b1 - b2;
-        // distance outside the triangle, in texels (roughly): most negative barycentric scaled
-        const double out = -std::min({b0, b1, b2, 0.0});
-        const double texels = out * std::sqrt(std::abs(det));
-        if (texels > 2.0) continue;
-        float& dd = dist[pg][std::size_t(py) * W + px];
-        if (float(texels) >= dd) continue;
-        dd = float(texels);
-        const Vec3 p = b0 * atlas.corner(f, 0) + b1 * atlas.corner(f, 1) + b2 * atlas.corner(f, 2);
-        const auto c = true_colour_near(truth, p);
-        for (int k = 0; k < 3; ++k) img.at(px, py)[k] = uint8_t(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
-      }
-  }
-  return pages;
-}
-
-std::string psnr_text(const owt::TextureQuality& q) {
-  std::ostringstream os;
-  os.precision(3);
-  os << q.all.psnr << " dB (cov " << q.all.coverage << ")";
-  for (const auto& [name, st] : q.classes)
-    if (name != "floor" && st.covered) os << " " << name << " " << st.psnr;
-  return os.str();
-}
-
-}  // namespace
-
-TEST(Lod, DISABLED_TextureDiagnosis) {
-  const char* env = std::getenv("OWT_LOD_TEXTURE");
-  if (!env) GTEST_SKIP() << "set OWT_LOD_TEXTURE='<inset dir> <run dir>'";
-  std::string inset, run;
-  std::istringstream(env) >> inset >> run;
-  const owt::Truth truth = owt::read_truth(inset + "/truth");
-  owt::IngestParams ip;
-  const owt::TriangleSoup source = owt::read_input(inset + "/production", ip).soup;
-  const std::vector<owt::Image> source_tex = owt::load_textures(source);
-  owt::TextureEvalParams tp;
-  tp.max_distance = INFINITY;
-  for (const auto& entry : std::filesystem::directory_iterator(run + "/buildings")) {
-    const std::string file = (entry.path() / "model.obj").string();
-    if (!std::filesystem::exists(file)) continue;
-    owt::TriangleSoup model = owt::read_input(file).soup;
-    const owt::Box3 mb = model.bbox();
-    std::size_t best = 0;
-    double best_ov = -1;
-    for (std::size_t k = 0; k < truth.buildings.size(); ++k) {
-      const owt::Box3 tb = owt::true_building_solid(truth.buildings[k]).bbox();
-      const double ox = std::min(mb.max.x, tb.max.x) - std::max(mb.min.x, tb.min.x);
-      const double oy = std::min(mb.max.y, tb.max.y) - std::max(mb.min.y, tb.min.y);
-      const double ov = ox > 0 && oy > 0 ? ox * oy : 0;
-      if (ov > best_ov) { best_ov = ov; best = k; }
-    }
-    const owt::ColouredSurface ct = owt::true_coloured_building(truth.buildings[best]);
-    std::cout << "[tex] " << entry.path().filename().string() << " (truth " << truth.buildings[best].id << ")\n";
-    std::cout << "[tex]   as written:        " << psnr_text(owt::texture_quality(model, owt::load_textures(model), ct, tp)) << "\n";
-    {
-      // The source tiles near this building, scored within 5 cm of its true surfaces.
-      owt::TriangleSoup near = source;
-      owt::crop_xy(near, mb.min.x - 0.5, mb.min.y - 0.5, mb.max.x + 0.5, mb.max.y + 0.5);
-      owt::TextureEvalParams sp;
-      sp.max_distance = 0.05;
-      std::cout << "[tex]   source tiles:      " << psnr_text(owt::texture_quality(near, owt::load_textures(near), ct, sp)) << "\n";
-    }
-    owt::TriangleSoup geo;
-    geo.positions = model.positions;
-    geo.triangles = model.triangles;
-    for (double texel : {0.02, 0.01}) {
-      for (double ray : {0.0, 0.1}) {
-        owt::TextureParams t;
-        t.texel_size = texel;
-        t.ray_distance = ray;
-        std::vector<std::array<int, 2>> sizes;
-        owt::TexturedMesh tm;
-        tm.soup = owt::make_atlas_uvs(geo, t, nullptr, &sizes);
-        tm.pages = owt::bake(tm.soup, sizes, source, source_tex, t, &tm.bake);
-        std::cout << "[tex]   rebake texel " << texel << " ray " << ray << ": "
-                  << psnr_text(owt::texture_quality(tm.soup, tm.pages, ct, tp)) << "\n";
-        if (ray == 0.0 && texel == 0.02) {
-          const auto pages = perfect_bake(tm.soup, sizes, ct);
-          std::cout << "[tex]   perfect bake 0.02:  " << psnr_text(owt::texture_quality(tm.soup, pages, ct, tp)) << "\n";
-        }
-      }
-    }
-  }
-}

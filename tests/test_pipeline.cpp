@@ -6,7 +6,11 @@
 #include <owt/io.hpp>
 #include <owt/mesh.hpp>
 #include <owt/remesh.hpp>
+#include <owt/error.hpp>
+#include <owt/run.hpp>
 #include <owt/texture.hpp>
+
+#include "test_support.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -166,7 +170,7 @@ TEST(PipelineTexture, RemeshedSampleRetexturedMeetsPsnrAndCoverageTargets) {
   const owt::TriangleSoup remeshed = owt::soup_from_mesh(owt::remesh(in.soup, rp).mesh);
   owt::TextureParams tp;
   ASSERT_DOUBLE_EQ(tp.texel_size, 0.02);
-  owt::TexturedMesh tm = owt::retexture(remeshed, in.soup, tp);
+  owt::TexturedMesh tm = owt::retexture(remeshed, owt::Source(in.soup), tp);
   const owt::Truth truth = owt::read_truth(kSample);
   const owt::TextureQuality q = owt::texture_quality(tm.soup, tm.pages, owt::true_coloured_surface(truth));
   EXPECT_GE(q.all.coverage, 0.99);
@@ -179,4 +183,46 @@ TEST(PipelineTexture, RemeshedSampleRetexturedMeetsPsnrAndCoverageTargets) {
   }
   EXPECT_TRUE(has_wall);  // the building's walls are in the measure, not only the easy ground
   std::printf("retextured sample: %.1f dB, coverage %.4f\n", q.all.psnr, q.all.coverage);
+}
+
+// The run composed in the library (no CLI): one Source, so one ray-caster (BVH) build over the
+// input for the retextured patch, the plane atlas and every model bake; every output-affecting
+// parameter in report.parameters; the outcome's counts as in the report.
+TEST(PipelineRun, LibraryRunSharesOneSourceAndReportsEveryParameter) {
+  owt_test::TempDir dir;
+  owt::RunParams p;
+  p.input = kSample + "/production";
+  p.output_dir = (dir.path / "out").string();
+  p.remesh.voxel_size = 0.1;
+  p.remesh.band = owt::BandMethod::exact;
+  p.remesh.max_memory_bytes = 8.0 * (1ull << 30);
+  p.texture.texel_size = 0.05;
+  p.bare_earth = kSample + "/bare_earth.obj";
+  p.threads = 2;
+  const owt::RunOutcome outcome = owt::run_pipeline(p);
+  EXPECT_EQ(outcome.exit_code(), 0);
+  ASSERT_EQ(outcome.buildings, 1u);
+  EXPECT_EQ(outcome.ok, 1u);
+  const nlohmann::json rep = outcome.report.to_json();
+  EXPECT_EQ(rep["ray_caster_builds"].get<int>(), 1);
+  EXPECT_EQ(rep["source_ray_caster_builds"].get<int>(), 1);
+  const nlohmann::json& par = rep["parameters"];
+  EXPECT_EQ(par["remesh"]["band"], "exact");
+  EXPECT_DOUBLE_EQ(par["remesh"]["voxel"].get<double>(), 0.1);
+  EXPECT_DOUBLE_EQ(par["remesh"]["max_memory_bytes"].get<double>(), 8.0 * (1ull << 30));
+  EXPECT_DOUBLE_EQ(par["texture"]["texel"].get<double>(), 0.05);
+  EXPECT_EQ(par["segment"]["bare_earth"], p.bare_earth);
+  EXPECT_EQ(par["threads"], 2);
+  // The file written is the report returned.
+  std::ifstream rf(fs::path(p.output_dir) / "report.json");
+  const nlohmann::json written = nlohmann::json::parse(rf);
+  EXPECT_EQ(written["parameters"], par);
+  EXPECT_EQ(written["buildings"].size(), outcome.buildings);
+  EXPECT_TRUE(fs::exists(fs::path(p.output_dir) / "buildings/0/model.glb"));
+}
+
+TEST(PipelineRun, EmptyOutputFolderIsAUsageError) {
+  owt::RunParams p;
+  p.input = kSample + "/production";
+  EXPECT_THROW(owt::run_pipeline(p), owt::UsageError);
 }

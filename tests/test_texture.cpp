@@ -259,7 +259,8 @@ TEST(TextureBake, ProceduralSceneMeetsPsnrAndCoverage) {
   }
   EXPECT_NEAR(texels / (dst.area() / (0.02 * 0.02)), 1.0, 0.05);
   BakeStats st;
-  auto pages = bake(uv, sizes, src, src_tex, p, &st);
+  const Source source(src, src_tex);
+  auto pages = bake(uv, sizes, source, p, &st);
   EXPECT_GE(st.coverage(), 0.99);
   TextureScore sc = texture_score(uv, pages, truth_fn(), 20000, 7);
   EXPECT_GE(sc.coverage, 0.99);
@@ -268,7 +269,7 @@ TEST(TextureBake, ProceduralSceneMeetsPsnrAndCoverage) {
   TextureParams ps = p;
   ps.packets = false;
   ps.threads = 1;
-  auto pages1 = bake(uv, sizes, src, src_tex, ps, nullptr);
+  auto pages1 = bake(uv, sizes, source, ps, nullptr);
   ASSERT_EQ(pages1.size(), pages.size());
   std::size_t differ = 0;
   for (std::size_t i = 0; i < pages.size(); ++i)
@@ -287,7 +288,7 @@ TEST(TextureBake, OffsetSurfaceAndSeveralPages) {
   p.texel_size = 0.03;
   p.page_size = 256;
   p.ray_distance = 0.2;
-  TexturedMesh tm = retexture(dst, src, p);
+  TexturedMesh tm = retexture(dst, Source(src), p);
   EXPECT_GE(tm.pages.size(), 3u);  // ~ 200 m² / 0.03² = 220k texels > one 256² page
   EXPECT_EQ(tm.soup.materials.size(), tm.pages.size());
   for (auto& im : tm.pages) {
@@ -330,9 +331,11 @@ TEST(TextureBake, RejectsBadInput) {
   TriangleSoup dst = make_destination(1.0, nullptr, nullptr);
   TextureParams p;
   p.texel_size = 0;
-  EXPECT_THROW(retexture(dst, src, p), UsageError);
-  EXPECT_THROW(retexture(TriangleSoup{}, src, TextureParams{}), UsageError);
-  EXPECT_THROW(bake(dst, {{64, 64}}, src, src_tex), UsageError);  // no UVs
+  const Source source(src, src_tex);
+  EXPECT_THROW(retexture(dst, source, p), UsageError);
+  EXPECT_THROW(retexture(TriangleSoup{}, source, TextureParams{}), UsageError);
+  EXPECT_THROW(bake(dst, {{64, 64}}, source), UsageError);  // no UVs
+  EXPECT_THROW(Source(src, std::vector<Image>{}), UsageError);  // textures do not match materials
   std::vector<int32_t> short_seg(3, 0);
   EXPECT_THROW(make_charts(dst, TextureParams{}, &short_seg), UsageError);
 }
@@ -359,7 +362,7 @@ TEST(TexturePlanes, WallsAndRoofNeverGround) {
   // Even when a plane lists ground faces, they are not rendered.
   planes[0].faces.push_back(0);
   ASSERT_EQ(cls[0], 0);
-  PlaneAtlas at = render_plane_atlas(dst, cls, planes, src, src_tex, pp);
+  PlaneAtlas at = render_plane_atlas(dst, cls, planes, Source(src, src_tex), pp);
   ASSERT_EQ(at.planes.size(), 5u);
   ASSERT_EQ(at.image.channels, 4);
   std::size_t opaque = 0, green = 0;
@@ -414,7 +417,7 @@ TEST(TextureHelsinki, BakedColoursMatchTheSourceTexture) {
   TextureParams p;
   p.texel_size = 0.03;
   p.page_size = 2048;
-  TexturedMesh tm = retexture(dst, src, p);
+  TexturedMesh tm = retexture(dst, Source(src), p);
   EXPECT_GE(tm.bake.coverage(), 0.98);
   // Compare colours at area-uniform points of the surface: source vs baked.
   std::size_t faces = src.num_faces();

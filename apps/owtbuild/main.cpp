@@ -11,12 +11,12 @@
 #include <owt/process.hpp>
 #include <owt/remesh.hpp>
 #include <owt/report.hpp>
+#include <owt/run.hpp>
 #include <owt/synth.hpp>
 
 #include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
-#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -55,14 +55,6 @@ owt::IngestParams ingest_params(const std::string& aoi, int threads) {
   p.aoi = parse_aoi(aoi);
   p.threads = threads;
   return p;
-}
-
-void write_json_file(const std::string& path, const nlohmann::json& j) {
-  owt::write_atomically(path, [&](const std::string& tmp) {
-    std::ofstream o(tmp);
-    o << j.dump(1) << "\n";
-    if (!o) throw std::runtime_error(tmp + ": write failed");
-  });
 }
 
 }  // namespace
@@ -214,7 +206,7 @@ int main(int argc, char** argv) {
     if (*eval) {
       eval_params.distance.threads = common.threads;
       nlohmann::json j = owt::evaluate(eval_result, eval_params);
-      if (!eval_out.empty()) write_json_file(eval_out, j);
+      if (!eval_out.empty()) owt::write_json_file(eval_out, j);
       std::cout << j.dump(1) << std::endl;
       return 0;
     }
@@ -245,8 +237,9 @@ int main(int argc, char** argv) {
     if (*tex) {
       owt::RunReport report;
       owt::Ingested mesh = owt::ingest_stage(tex_input, owt::IngestParams{}, report);
-      owt::Ingested source = owt::ingest_stage(tex_source, ingest_params("", common.threads), report);
-      owt::TexturedMesh tm = owt::texture_stage(mesh.soup, source.soup, texture_params, nullptr, nullptr, report);
+      owt::Ingested source_input = owt::ingest_stage(tex_source, ingest_params("", common.threads), report);
+      const owt::Source source(std::move(source_input.soup), source_input.georef, common.threads);
+      owt::TexturedMesh tm = owt::texture_stage(mesh.soup, source, texture_params, nullptr, report);
       owt::OutputDir out(tex_out);
       owt::write_textured_mesh(tm, out.staging_dir(), "textured");
       out.commit();
@@ -254,68 +247,19 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*run) {
-      owt::RunReport report;
-      report.command = "run";
-      report.parameters = {{"input", run_input},
-                           {"aoi", run_aoi},
-                           {"threads", common.threads},
-                           {"voxel", remesh_params.voxel_size},
-                           {"sign", sign_method},
-                           {"keep_components_above", remesh_params.keep_components_above},
-                           {"bare_earth", bare_earth},
-                           {"refine", refine},
-                           {"texel", texture_params.texel_size},
-                           {"page_size", texture_params.page_size}};
-      const owt::IngestParams ip = ingest_params(run_aoi, common.threads);
-      owt::Ingested in = owt::ingest_stage(run_input, ip, report);
-      {
-        owt::StageTimer t("diagnose");
-        owt::InspectParams dp;
-        dp.threads = common.threads;
-        t.report().counts = owt::info_to_json(in, owt::inspect(in.soup, dp));
-        t.report().counts.erase("warnings");
-        report.stages.push_back(t.finish());
-      }
-      const owt::TriangleSoup remeshed = owt::soup_from_mesh(owt::remesh_stage(in.soup, remesh_params, report));
-      const owt::Segmentation segmentation = owt::segment_stage(remeshed, bare_earth, segment_params, report);
-      // The source textures are decoded once, for the texture, plane-atlas and low-poly stages.
-      const std::vector<owt::Image> source_textures = owt::load_textures(in.soup);
-      owt::TexturedMesh textured =
-          owt::texture_stage(remeshed, in.soup, texture_params, &segmentation.segment, &source_textures, report);
-      // Outputs are staged inside the output folder and moved into place only when every stage
-      // succeeded.
-      owt::OutputDir out(run_out);
-      owt::StageTimer write_timer("write");
-      auto timed = [&](const char* name, const auto& fn) {
-        auto t0 = std::chrono::steady_clock::now();
-        fn();
-        write_timer.report().counts[std::string("seconds_") + name] =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      };
-      timed("remeshed_ply", [&] { owt::write_ply(out.path("remeshed.ply"), remeshed); });
-      timed("segmented_ply", [&] { owt::write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation); });
-      nlohmann::json extras = nlohmann::json::object();
-      if (in.georef.known()) {
-        owt::Geodetic g = owt::local_to_geodetic(in.georef, {0, 0, 0});
-        extras = {{"srs", in.georef.srs},
-                  {"srs_origin", {in.georef.origin.x, in.georef.origin.y, in.georef.origin.z}},
-                  {"origin_lat_lon_height", {g.lat_deg, g.lon_deg, g.height_m}}};
-        report.extra["georeference"] = extras;
-      }
-      timed("textured", [&] { owt::write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump()); });
-      report.stages.push_back(write_timer.finish());
-      auto out_path = [&](const std::string& rel) { return out.path(rel); };
-      owt::PlaneAtlasParams pap;
-      pap.texel_size = texture_params.texel_size;
-      pap.threads = common.threads;
-      owt::plane_atlas_stage(remeshed, segmentation, in.soup, source_textures, pap, out_path, report);
-      owt::LodStageResult lod = owt::lod_stage(remeshed, segmentation, in.soup, source_textures, in.georef,
-                                               owt::LodParams{}, texture_params, extras.dump(), out_path, report);
-      write_json_file(out.path("report.json"), report.to_json());
-      out.commit();
+      owt::RunParams rp;
+      rp.input = run_input;
+      rp.output_dir = run_out;
+      rp.ingest = ingest_params(run_aoi, common.threads);
+      rp.remesh = remesh_params;
+      rp.bare_earth = bare_earth;
+      rp.segment = segment_params;
+      rp.texture = texture_params;
+      rp.threads = common.threads;
+      const owt::RunOutcome outcome = owt::run_pipeline(rp);
       owt::log_info("run: wrote " + run_out +
                     " (remeshed.ply, segmented.ply, textured.*, buildings/<id>/model.* and planes.*, buildings.city.json, report.json)");
-      return lod.failed > 0 ? 3 : 0;
+      return outcome.exit_code();
     }
   } catch (const owt::InputError& e) {
     std::fprintf(stderr, "owtbuild: error: %s\n", e.what());

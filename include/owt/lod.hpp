@@ -5,6 +5,7 @@
 #include <owt/georef.hpp>
 #include <owt/segment.hpp>
 #include <owt/soup.hpp>
+#include <owt/source.hpp>
 #include <owt/texture.hpp>
 
 #include <string>
@@ -83,11 +84,9 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
 BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double z1, double simplify = 0.2);
 
 /// The texture of a model as the run stage writes it: an atlas of the model's own triangles
-/// (make_atlas_uvs, no segment seeds) baked from `source` (the original textured soup; its
-/// textures decoded in `source_textures`) with `params` (texel size, ray distance, ...).
-/// Throws UsageError for a model without geometry.
-TexturedMesh texture_model(const BuildingModel& model, const TriangleSoup& source,
-                           const std::vector<Image>& source_textures, const TextureParams& params = {});
+/// (make_atlas_uvs, no segment seeds) baked from the run's `source` (its one ray caster) with
+/// `params` (texel size, ray distance, ...). Throws UsageError for a model without geometry.
+TexturedMesh texture_model(const BuildingModel& model, const Source& source, const TextureParams& params = {});
 
 /// Writes CityJSON 2.0: one Building per model with polygons (status ok or fallback), geometry
 /// LoD 2.2 Solid with semantic surfaces; `transform` scale 0.001 and translate = georef origin +

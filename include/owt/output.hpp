@@ -1,5 +1,7 @@
 #pragma once
 /// Writing outputs without leaving partial files behind.
+#include <nlohmann/json.hpp>
+
 #include <functional>
 #include <string>
 
@@ -8,6 +10,9 @@ namespace owt {
 /// Calls `write(tmp)` with a temporary path beside `path`, then renames tmp to `path`.
 /// On any exception the temporary file is removed and the exception propagates.
 void write_atomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
+
+/// Writes `j` as indented JSON text to `path` through write_atomically.
+void write_json_file(const std::string& path, const nlohmann::json& j);
 
 /// A staging directory for a command's outputs, inside the output folder
 /// (`<final>/.staging.owt-tmp-*`): files are written there and moved into the final directory by

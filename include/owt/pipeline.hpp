@@ -8,6 +8,7 @@
 #include <owt/segment.hpp>
 #include <owt/texture.hpp>
 #include <owt/report.hpp>
+#include <owt/source.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -31,17 +32,18 @@ SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, R
 Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_earth_path, const SegmentParams& params,
                            RunReport& report);
 
-/// Retexturing as a reported stage ("texture"): atlas + bake of `mesh` from `source`
-/// (`source_textures` decoded by the caller, or nullptr).
-TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source, const TextureParams& params,
-                           const std::vector<int32_t>* face_segment, const std::vector<Image>* source_textures,
-                           RunReport& report);
+/// Diagnostics of the raw input as a reported stage ("diagnose"): the `info` counts.
+void diagnose_stage(const Ingested& input, int threads, RunReport& report);
+
+/// Retexturing as a reported stage ("texture"): atlas + bake of `mesh` from `source`.
+TexturedMesh texture_stage(const TriangleSoup& mesh, const Source& source, const TextureParams& params,
+                           const std::vector<int32_t>* face_segment, RunReport& report);
 
 /// The artist plane atlas of every building as a reported stage ("plane_atlas"): writes
 /// `<dir>/buildings/<id>/planes.png` and `planes.json` through `out` (path mapper of an
 /// OutputDir). Returns the number of atlases written.
-std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
-                              const std::vector<Image>& source_textures, const PlaneAtlasParams& params,
+std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
+                              const PlaneAtlasParams& params,
                               const std::function<std::string(const std::string&)>& out, RunReport& report);
 
 /// What the low-poly stage produced.
@@ -56,8 +58,8 @@ struct LodStageResult {
 /// `model.glb` (extras: georeference) and `buildings.city.json` through `out`. Per-building
 /// status, reason, polygon/face counts and distance to the remeshed building surface go into
 /// report.extra["buildings"].
-LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
-                         const std::vector<Image>& source_textures, const Georef& georef, const LodParams& params,
+LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
+                         const Georef& georef, const LodParams& params,
                          const TextureParams& texture, const std::string& extras_json,
                          const std::function<std::string(const std::string&)>& out, RunReport& report);
 

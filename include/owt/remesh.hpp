@@ -75,6 +75,10 @@ struct RemeshResult {
   std::vector<std::string> warnings;
 };
 
+/// Names as on the command line and in report.json ("plane_vote", "winding_number"; "exact", "openvdb").
+const char* to_string(SignMethod method);
+const char* to_string(BandMethod method);
+
 /// Runs the whole stage. Throws UsageError for bad parameters (non-positive voxel, a voxel size
 /// whose memory estimate exceeds the budget — the message names a voxel size that fits — or a
 /// grid too large for the index range). An empty soup gives an empty mesh and a warning.

@@ -151,5 +151,7 @@ nlohmann::json segmentation_counts(const Segmentation& s);
 
 /// Parses "alpha" / "alpha_expansion", "binary", "none"; throws UsageError.
 RefineMethod parse_refine_method(const std::string& text);
+/// "alpha_expansion", "binary" or "none".
+const char* to_string(RefineMethod method);
 
 }  // namespace owt

@@ -5,6 +5,7 @@
 #include <owt/vec.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -55,6 +56,12 @@ void append_soup(TriangleSoup& dst, const TriangleSoup& other);
 /// Keeps only faces whose centroid lies inside the XY rectangle [xmin,xmax]x[ymin,ymax];
 /// drops unreferenced vertices. Returns the number of faces removed.
 std::size_t crop_xy(TriangleSoup& soup, double xmin, double ymin, double xmax, double ymax);
+
+/// The geometry (positions, triangles; no UVs or materials) of each face group: part g holds the
+/// faces f with group[f] == g (in face order), with only the vertices they use. Faces whose group
+/// is negative or >= groups belong to no part.
+std::vector<TriangleSoup> split_by_face_group(const TriangleSoup& soup, const std::vector<int32_t>& group,
+                                             std::size_t groups);
 
 /// Removes vertices no face references and renumbers the faces.
 void compact_vertices(TriangleSoup& soup);

@@ -11,9 +11,10 @@
 ///     the source (Embree 3, packets of 8 or single rays; TBB threads), bilinear source lookup,
 ///     gutter dilation so mipmaps show no seams;
 ///  5. artist plane atlas: major walls / roofs rendered orthographically in their own plane.
-/// No Embree / Eigen / CGAL types appear here.
+/// No Embree / Eigen / CGAL types appear here; the source is read through owt::Source.
 #include <owt/image.hpp>
 #include <owt/soup.hpp>
+#include <owt/source.hpp>
 
 #include <array>
 #include <cstddef>
@@ -106,20 +107,17 @@ TriangleSoup make_atlas_uvs(const TriangleSoup& mesh, const TextureParams& param
                             std::size_t* charts = nullptr, std::size_t* charts_split = nullptr,
                             double* seconds_charts = nullptr, double* seconds_pack = nullptr);
 
-/// Bakes `source` (textured soup; its textures decoded in `source_textures`, see load_textures)
-/// onto `destination`, which must carry corner_uvs and face_material = page index into
-/// `page_sizes`. Returns one RGB image per page. Usable on any UV-mapped destination
-/// (the low-poly models too). Throws UsageError on inconsistent input.
+/// Bakes `source` (the textured input, its decoded textures and its ray caster) onto
+/// `destination`, which must carry corner_uvs and face_material = page index into `page_sizes`.
+/// Returns one RGB image per page. Usable on any UV-mapped destination (the low-poly models
+/// too). Throws UsageError on inconsistent input.
 std::vector<Image> bake(const TriangleSoup& destination, const std::vector<std::array<int, 2>>& page_sizes,
-                        const TriangleSoup& source, const std::vector<Image>& source_textures,
-                        const TextureParams& params = {}, BakeStats* stats = nullptr);
+                        const Source& source, const TextureParams& params = {}, BakeStats* stats = nullptr);
 
-/// The whole stage: atlas for `destination`, baked from `source_textured`. `source_textures`
-/// (as from load_textures(source_textured)) may be passed when the caller decoded them already;
-/// nullptr decodes them here. Throws UsageError for bad parameters or an empty destination.
-TexturedMesh retexture(const TriangleSoup& destination, const TriangleSoup& source_textured,
-                       const TextureParams& params = {}, const std::vector<int32_t>* face_segment = nullptr,
-                       const std::vector<Image>* source_textures = nullptr);
+/// The whole stage: atlas for `destination`, baked from `source`. Throws UsageError for bad
+/// parameters or an empty destination.
+TexturedMesh retexture(const TriangleSoup& destination, const Source& source, const TextureParams& params = {},
+                       const std::vector<int32_t>* face_segment = nullptr);
 
 /// Writes `<dir>/<stem>_atlas<i>.png`, `<dir>/<stem>.obj` (+ .mtl) and `<dir>/<stem>.glb`
 /// (glb with `extras_json` and positions relative to `offset`). Sets the materials' texture_path
@@ -176,8 +174,8 @@ struct PlaneAtlas {
 /// projects into one of the plane's (non-ground) faces; its colour comes from a ray along the
 /// plane normal into `source`. Faces with label 0 are never rendered.
 PlaneAtlas render_plane_atlas(const TriangleSoup& mesh, const std::vector<int32_t>& label,
-                              const std::vector<AtlasPlane>& planes, const TriangleSoup& source,
-                              const std::vector<Image>& source_textures, const PlaneAtlasParams& params = {});
+                              const std::vector<AtlasPlane>& planes, const Source& source,
+                              const PlaneAtlasParams& params = {});
 
 /// planes.json text: {"texel_size", "width", "height", "planes": [{id, type, plane, area,
 /// rect:[x,y,w,h], rotated, origin, u, v}]}.

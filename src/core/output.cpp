@@ -3,6 +3,8 @@
 
 #include <atomic>
 #include <filesystem>
+#include <fstream>
+#include <stdexcept>
 #include <system_error>
 #include <vector>
 
@@ -18,6 +20,14 @@ std::string unique_suffix() {
   return ".owt-tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
 }
 }  // namespace
+
+void write_json_file(const std::string& path, const nlohmann::json& j) {
+  write_atomically(path, [&](const std::string& tmp) {
+    std::ofstream o(tmp);
+    o << j.dump(1) << "\n";
+    if (!o) throw std::runtime_error(tmp + ": write failed");
+  });
+}
 
 void write_atomically(const std::string& path, const std::function<void(const std::string&)>& write) {
   fs::path final_path(path);

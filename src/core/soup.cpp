@@ -96,6 +96,33 @@ void compact_vertices(TriangleSoup& soup) {
   soup.positions.swap(kept);
 }
 
+std::vector<TriangleSoup> split_by_face_group(const TriangleSoup& soup, const std::vector<int32_t>& group,
+                                             std::size_t groups) {
+  std::vector<TriangleSoup> out(groups);
+  std::vector<uint32_t> remap(soup.positions.size(), UINT32_MAX);
+  std::vector<std::vector<uint32_t>> faces_of(groups);
+  for (std::size_t f = 0; f < group.size() && f < soup.triangles.size(); ++f)
+    if (group[f] >= 0 && std::size_t(group[f]) < groups) faces_of[std::size_t(group[f])].push_back(uint32_t(f));
+  for (std::size_t g = 0; g < groups; ++g) {
+    TriangleSoup& part = out[g];
+    part.triangles.reserve(faces_of[g].size());
+    for (uint32_t f : faces_of[g]) {
+      Tri t = soup.triangles[f];
+      for (uint32_t& v : t) {
+        if (remap[v] == UINT32_MAX) {
+          remap[v] = uint32_t(part.positions.size());
+          part.positions.push_back(soup.positions[v]);
+        }
+        v = remap[v];
+      }
+      part.triangles.push_back(t);
+    }
+    for (uint32_t f : faces_of[g])
+      for (uint32_t v : soup.triangles[f]) remap[v] = UINT32_MAX;
+  }
+  return out;
+}
+
 std::size_t crop_xy(TriangleSoup& soup, double xmin, double ymin, double xmax, double ymax) {
   std::size_t out = 0;
   const std::size_t n = soup.triangles.size();

@@ -6,13 +6,12 @@
 
 namespace owt {
 
-TexturedMesh texture_model(const BuildingModel& model, const TriangleSoup& source,
-                           const std::vector<Image>& source_textures, const TextureParams& params) {
+TexturedMesh texture_model(const BuildingModel& model, const Source& source, const TextureParams& params) {
   if (model.solid.triangles.empty()) throw UsageError("texture_model: building " + std::to_string(model.id) + " has no geometry");
   std::vector<std::array<int, 2>> page_sizes;
   TexturedMesh tm;
   tm.soup = make_atlas_uvs(model.solid, params, nullptr, &page_sizes, &tm.charts, &tm.charts_split);
-  tm.pages = bake(tm.soup, page_sizes, source, source_textures, params, &tm.bake);
+  tm.pages = bake(tm.soup, page_sizes, source, params, &tm.bake);
   return tm;
 }
 

@@ -26,8 +26,8 @@ SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, R
   for (const std::string& w : r.warnings) log_warning(w);
   StageReport& s = timer.report();
   s.counts = {{"voxel_size", params.voxel_size},
-              {"sign_method", params.sign == SignMethod::plane_vote ? "plane_vote" : "winding_number"},
-              {"band_method", params.band == BandMethod::openvdb ? "openvdb" : "exact"},
+              {"sign_method", to_string(params.sign)},
+              {"band_method", to_string(params.band)},
               {"band_voxels", r.band_voxels},
               {"signed_voxels", r.signed_voxels},
               {"faces_before_cleanup", r.faces_before_cleanup},
@@ -72,11 +72,19 @@ Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_ear
   return s;
 }
 
-TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source, const TextureParams& params,
-                           const std::vector<int32_t>* face_segment, const std::vector<Image>* source_textures,
-                           RunReport& report) {
+void diagnose_stage(const Ingested& input, int threads, RunReport& report) {
+  StageTimer timer("diagnose");
+  InspectParams dp;
+  dp.threads = threads;
+  timer.report().counts = info_to_json(input, inspect(input.soup, dp));
+  timer.report().counts.erase("warnings");
+  report.stages.push_back(timer.finish());
+}
+
+TexturedMesh texture_stage(const TriangleSoup& mesh, const Source& source, const TextureParams& params,
+                           const std::vector<int32_t>* face_segment, RunReport& report) {
   StageTimer timer("texture");
-  TexturedMesh tm = retexture(mesh, source, params, face_segment, source_textures);
+  TexturedMesh tm = retexture(mesh, source, params, face_segment);
   timer.report().counts = {{"texel_size", params.texel_size},
                            {"charts", tm.charts},
                            {"charts_split", tm.charts_split},
@@ -93,8 +101,8 @@ TexturedMesh texture_stage(const TriangleSoup& mesh, const TriangleSoup& source,
   return tm;
 }
 
-std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
-                              const std::vector<Image>& textures, const PlaneAtlasParams& params,
+std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
+                              const PlaneAtlasParams& params,
                               const std::function<std::string(const std::string&)>& out, RunReport& report) {
   StageTimer timer("plane_atlas");
   std::vector<std::vector<uint32_t>> faces_of(seg.buildings);
@@ -108,7 +116,7 @@ std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg,
       timer.report().warnings.push_back("building " + std::to_string(b) + ": no major plane for the artist atlas");
       continue;
     }
-    PlaneAtlas atlas = render_plane_atlas(mesh, seg.label, major, source, textures, params);
+    PlaneAtlas atlas = render_plane_atlas(mesh, seg.label, major, source, params);
     const std::string dir = "buildings/" + std::to_string(b) + "/";
     write_plane_atlas(atlas, out(dir + "planes.png"), out(dir + "planes.json"));
     planes += atlas.planes.size();
@@ -120,13 +128,14 @@ std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg,
   return written;
 }
 
-LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const TriangleSoup& source,
-                         const std::vector<Image>& source_textures, const Georef& georef, const LodParams& params,
+LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
+                         const Georef& georef, const LodParams& params,
                          const TextureParams& texture, const std::string& extras_json,
                          const std::function<std::string(const std::string&)>& out, RunReport& report) {
   StageTimer timer("lod");
   LodStageResult res;
   res.models = build_models(mesh, seg, params);
+  const std::vector<TriangleSoup> building_surfaces = split_by_face_group(mesh, seg.building, seg.buildings);
   nlohmann::json buildings = nlohmann::json::array();
   std::size_t polygons = 0;
   for (BuildingModel& m : res.models) {
@@ -134,14 +143,11 @@ LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, cons
     if (m.status != "failed") {
       try {
         // Texture: an atlas of the model's own faces, baked from the original photo texture.
-        TexturedMesh tm = texture_model(m, source, source_textures, texture);
+        TexturedMesh tm = texture_model(m, source, texture);
         const std::string dir = "buildings/" + std::to_string(m.id);
         write_textured_mesh(tm, fs_parent(out(dir + "/model.obj")), "model", extras_json);
         // Distance of the model to the remeshed surface of this building.
-        TriangleSoup own;
-        own.positions = mesh.positions;
-        for (std::size_t f = 0; f < seg.building.size(); ++f)
-          if (seg.building[f] == m.id) own.triangles.push_back(mesh.triangles[f]);
+        const TriangleSoup& own = building_surfaces[std::size_t(m.id)];
         if (!own.triangles.empty()) {
           DistanceParams dp;
           dp.samples_per_m2 = 20;

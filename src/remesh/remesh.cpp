@@ -108,6 +108,12 @@ double voxel_size_for_memory(const TriangleSoup& soup, double budget_bytes) {
   return std::max(0.005, std::ceil(h / 0.005 - 1e-9) * 0.005);
 }
 
+const char* to_string(SignMethod method) {
+  return method == SignMethod::winding_number ? "winding_number" : "plane_vote";
+}
+
+const char* to_string(BandMethod method) { return method == BandMethod::openvdb ? "openvdb" : "exact"; }
+
 RemeshResult remesh(const TriangleSoup& soup, const RemeshParams& params) {
   using namespace remesh_detail;
   using Clock = std::chrono::steady_clock;

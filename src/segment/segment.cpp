@@ -515,6 +515,10 @@ RefineMethod parse_refine_method(const std::string& t) {
   throw UsageError("unknown refinement '" + t + "' (alpha, binary, none)");
 }
 
+const char* to_string(RefineMethod m) {
+  return m == RefineMethod::alpha_expansion ? "alpha_expansion" : m == RefineMethod::binary ? "binary" : "none";
+}
+
 namespace {
 Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P) {
   const auto t_start = Clock::now();

@@ -35,8 +35,9 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<int, 2>>& page_sizes,
-                        const TriangleSoup& source, const std::vector<Image>& source_textures,
-                        const TextureParams& params, BakeStats* stats_out) {
+                        const Source& src, const TextureParams& params, BakeStats* stats_out) {
+  const TriangleSoup& source = src.soup();
+  const std::vector<Image>& source_textures = src.textures();
   auto t0 = std::chrono::steady_clock::now();
   const std::size_t nf = dst.num_faces();
   if (!dst.has_uvs() || dst.corner_uvs.size() != 3 * nf) throw UsageError("bake: destination has no per-corner UVs");
@@ -46,16 +47,12 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
   for (const Tri& t : dst.triangles)
     for (uint32_t v : t)
       if (v >= dst.num_vertices()) throw UsageError("bake: destination has an out-of-range vertex index");
-  for (const Tri& t : source.triangles)
-    for (uint32_t v : t)
-      if (v >= source.num_vertices()) throw UsageError("bake: source has an out-of-range vertex index");
   const double dist = params.ray_distance > 0 ? params.ray_distance : 4.0 * params.texel_size + 0.25;
 
   tbb::task_arena arena(tex::thread_count(params.threads));
   BakeStats stats;
-  // The BVH is built inside the arena, so `threads` bounds Embree's build threads too.
-  std::unique_ptr<tex::RayCaster> caster;
-  arena.execute([&] { caster = std::make_unique<tex::RayCaster>(source); });
+  // The source's one BVH (built on the first bake of the run, shared afterwards).
+  const RayCaster* caster = &src.caster();
   stats.seconds_bvh = seconds_since(t0);
   // Unit normal per destination face (float: it only aims the rays).
   std::vector<Vec3> fnormal(nf);
@@ -73,7 +70,7 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
     std::vector<std::array<float, 2>> bary;
     std::vector<uint32_t> idx;
     std::vector<Vec3> pts, nrm;
-    std::vector<tex::RayHit> hit;
+    std::vector<RayHit> hit;
   };
   tbb::enumerable_thread_specific<Scratch> scratch;
   double seconds_dilate = 0;
@@ -160,7 +157,7 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
         auto flush = [&] {
           caster->nearest_both_ways(sc.pts.data(), sc.nrm.data(), sc.pts.size(), dist, params.packets, sc.hit.data());
           for (std::size_t j = 0; j < sc.pts.size(); ++j) {
-            const tex::RayHit& h = sc.hit[j];
+            const RayHit& h = sc.hit[j];
             if (h.face < 0) continue;
             auto c = sample_texture(source, source_textures, std::size_t(h.face),
                                     {1.0 - double(h.b1) - double(h.b2), double(h.b1), double(h.b2)});
@@ -202,8 +199,8 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
   return pages;
 }
 
-TexturedMesh retexture(const TriangleSoup& destination, const TriangleSoup& source, const TextureParams& params,
-                       const std::vector<int32_t>* face_segment, const std::vector<Image>* source_textures) {
+TexturedMesh retexture(const TriangleSoup& destination, const Source& source, const TextureParams& params,
+                       const std::vector<int32_t>* face_segment) {
   if (destination.num_faces() == 0) throw UsageError("texture: the destination mesh has no faces");
   TexturedMesh out;
   auto t0 = std::chrono::steady_clock::now();
@@ -211,9 +208,7 @@ TexturedMesh retexture(const TriangleSoup& destination, const TriangleSoup& sour
   out.soup = make_atlas_uvs(destination, params, face_segment, &sizes, &out.charts, &out.charts_split,
                             &out.seconds_charts, &out.seconds_pack);
   out.seconds_param = seconds_since(t0);
-  std::vector<Image> decoded;
-  if (!source_textures) decoded = load_textures(source);
-  out.pages = bake(out.soup, sizes, source, source_textures ? *source_textures : decoded, params, &out.bake);
+  out.pages = bake(out.soup, sizes, source, params, &out.bake);
   double total = 0;
   for (auto& s : sizes) total += double(s[0]) * s[1];
   out.atlas_fill = total > 0 ? double(out.bake.texels) / total : 0;

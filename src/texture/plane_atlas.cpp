@@ -56,8 +56,10 @@ std::vector<AtlasPlane> major_planes(const TriangleSoup& mesh, const std::vector
 }
 
 PlaneAtlas render_plane_atlas(const TriangleSoup& mesh, const std::vector<int32_t>& label,
-                              const std::vector<AtlasPlane>& planes, const TriangleSoup& source,
-                              const std::vector<Image>& source_textures, const PlaneAtlasParams& params) {
+                              const std::vector<AtlasPlane>& planes, const Source& src,
+                              const PlaneAtlasParams& params) {
+  const TriangleSoup& source = src.soup();
+  const std::vector<Image>& source_textures = src.textures();
   if (!(params.texel_size > 0)) throw UsageError("plane atlas: texel size must be > 0");
   if (params.page_size < 16 || params.page_size > 32768) throw UsageError("plane atlas: bad page size");
   if (label.size() != mesh.num_faces()) throw UsageError("plane atlas: label size differs from the face count");
@@ -130,7 +132,7 @@ PlaneAtlas render_plane_atlas(const TriangleSoup& mesh, const std::vector<int32_
     keep.push_back(i);
   }
   const double dist = params.ray_distance > 0 ? params.ray_distance : 4.0 * t + 0.25;
-  tex::RayCaster caster(source);
+  const RayCaster& caster = src.caster();
   tbb::task_arena arena(tex::thread_count(params.threads));
   std::vector<uint8_t> mask(std::size_t(W) * H, 0);
   arena.execute([&] {
@@ -171,7 +173,7 @@ PlaneAtlas render_plane_atlas(const TriangleSoup& mesh, const std::vector<int32_
             nrm.push_back(n);
             at.push_back(std::size_t(e.y + y) * W + std::size_t(e.x + x));
           }
-      std::vector<tex::RayHit> hit(pts.size());
+      std::vector<RayHit> hit(pts.size());
       caster.nearest_both_ways(pts.data(), nrm.data(), pts.size(), dist, true, hit.data());
       for (std::size_t j = 0; j < pts.size(); ++j) {
         uint8_t* px = atlas.image.pixels.data() + 4 * at[j];

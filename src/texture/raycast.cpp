@@ -1,19 +1,24 @@
-/// Embree 3 ray casting over the source soup for the bake (the only Embree translation unit).
+/// Embree 3 ray casting (owt/raycast.hpp; the only Embree translation unit).
 /// Queries are "nearest surface along the normal, both ways": two rays per point, traced either
 /// as single rays (rtcIntersect1, the scalar reference path) or as 8-wide packets
 /// (rtcIntersect8; Embree selects its SSE / AVX2 / AVX-512 kernels at run time).
-#include "texture/texture_internal.hpp"
+#include <owt/raycast.hpp>
 
 #include <owt/error.hpp>
 
 #include <embree3/rtcore.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
-namespace owt::tex {
+namespace owt {
+
+namespace {
+std::atomic<std::size_t> g_builds{0};
+}  // namespace
 
 struct RayCaster::Impl {
   RTCDevice device = nullptr;
@@ -28,6 +33,7 @@ struct RayCaster::Impl {
 };
 
 RayCaster::RayCaster(const TriangleSoup& source) : impl_(std::make_unique<Impl>()) {
+  ++g_builds;
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw std::runtime_error("embree: cannot create device");
   impl_->scene = rtcNewScene(impl_->device);
@@ -153,4 +159,34 @@ void RayCaster::nearest_both_ways(const Vec3* points, const Vec3* normals, std::
   }
 }
 
-}  // namespace owt::tex
+void RayCaster::first_hits(const Vec3* origins, const Vec3* directions, std::size_t n, double max_t,
+                           RayHit* out) const {
+  for (std::size_t i = 0; i < n; ++i) out[i] = RayHit{};
+  if (impl_->empty || n == 0) return;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 o = origins[i] - impl_->offset;
+    RTCRayHit rh;
+    rh.ray.org_x = float(o.x);
+    rh.ray.org_y = float(o.y);
+    rh.ray.org_z = float(o.z);
+    rh.ray.dir_x = float(directions[i].x);
+    rh.ray.dir_y = float(directions[i].y);
+    rh.ray.dir_z = float(directions[i].z);
+    rh.ray.tnear = 0.f;
+    rh.ray.tfar = float(max_t);
+    rh.ray.time = 0.f;
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(impl_->scene, &ctx, &rh);
+    keep_nearer(out[i], rh.hit.geomID, rh.hit.primID, rh.ray.tfar, rh.hit.u, rh.hit.v);
+  }
+}
+
+std::size_t RayCaster::builds() { return g_builds.load(); }
+
+}  // namespace owt

@@ -1,5 +1,6 @@
 #pragma once
 /// Internals of the texture module shared by its translation units (not installed).
+#include <owt/raycast.hpp>
 #include <owt/texture.hpp>
 
 #include <array>
@@ -8,34 +9,6 @@
 #include <vector>
 
 namespace owt::tex {
-
-/// Nearest source hit of a query: face index (-1 = none), distance and the barycentric weights
-/// of corners 1 and 2 of that face.
-struct RayHit {
-  int32_t face = -1;
-  float t = 0, b1 = 0, b2 = 0;
-};
-
-/// Embree 3 scene over a soup (src/texture/raycast.cpp, the only TU that includes Embree).
-/// Coordinates are shifted by the soup's bbox centre so that float precision holds far from
-/// the origin. Thread safe for queries after construction.
-class RayCaster {
- public:
-  explicit RayCaster(const TriangleSoup& source);
-  ~RayCaster();
-  RayCaster(const RayCaster&) = delete;
-  RayCaster& operator=(const RayCaster&) = delete;
-  /// For each point: rays along +normal and -normal from the point (length `dist`); the nearer
-  /// hit wins. `packets`: rtcIntersect8 over groups of 8 queries, else rtcIntersect1.
-  void nearest_both_ways(const Vec3* points, const Vec3* normals, std::size_t n, double dist, bool packets,
-                         RayHit* out) const;
-  /// True when this Embree build traces 8-wide packets natively.
-  bool native_packets() const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
 
 /// Bilinear lookup (texel centres at (i+0.5)/W, v up), clamped at the borders; RGB in [0,1].
 std::array<float, 3> sample_bilinear(const Image& image, float u, float v);

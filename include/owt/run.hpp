@@ -1,0 +1,50 @@
+#pragma once
+/// The `owtbuild run` composition as a library call: ingest → diagnose → remesh → segment →
+/// texture → plane atlas → low-poly models → outputs, with one Source (input soup, decoded
+/// textures, one ray caster) shared by every stage that reads the input. The command line only
+/// maps flags to RunParams; tests call run_pipeline directly.
+#include <owt/io.hpp>
+#include <owt/lod.hpp>
+#include <owt/remesh.hpp>
+#include <owt/report.hpp>
+#include <owt/segment.hpp>
+#include <owt/texture.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cstddef>
+#include <string>
+
+namespace owt {
+
+/// Everything that affects a run's output. Stage structs keep their own documented defaults;
+/// `threads` is copied into every stage by run_pipeline.
+struct RunParams {
+  std::string input;       ///< production folder, metadata.xml, .3mx, tileset.json or one mesh file
+  std::string output_dir;  ///< the run's output folder (staged, moved into place at the end)
+  IngestParams ingest;     ///< AOI crop, texture header checks
+  RemeshParams remesh;
+  std::string bare_earth;  ///< bare-earth mesh or GeoTIFF; empty = estimated from the mesh
+  SegmentParams segment;
+  TextureParams texture;   ///< the retextured patch and the model atlases (texel size, page size)
+  LodParams lod;
+  int threads = 0;         ///< worker threads for every stage (0 = all cores)
+};
+
+/// What a run produced.
+struct RunOutcome {
+  RunReport report;  ///< also written as <output_dir>/report.json
+  std::size_t buildings = 0, ok = 0, fallback = 0, failed = 0;
+  /// CONTRACT.md's exit code: 0 when every building has a model, 3 when some failed.
+  int exit_code() const { return failed > 0 ? 3 : 0; }
+};
+
+/// Every parameter of `params` that affects the output, as report.json's "parameters".
+nlohmann::json run_parameters_json(const RunParams& params);
+
+/// Runs every stage and writes the outputs of CONTRACT.md into params.output_dir.
+/// Throws InputError for bad input, UsageError for bad parameters; on any exception nothing is
+/// left in the output folder.
+RunOutcome run_pipeline(const RunParams& params);
+
+}  // namespace owt

@@ -1,0 +1,140 @@
+// The `run` composition (owt/run.hpp): every stage in order over one Source and one remeshed
+// surface, outputs staged in the output folder and moved into place only when all succeeded.
+#include <owt/run.hpp>
+
+#include <owt/diagnose.hpp>
+#include <owt/error.hpp>
+#include <owt/georef.hpp>
+#include <owt/log.hpp>
+#include <owt/output.hpp>
+#include <owt/pipeline.hpp>
+#include <owt/source.hpp>
+
+#include <chrono>
+#include <fstream>
+#include <stdexcept>
+
+namespace owt {
+
+namespace {
+
+/// Copies the run-wide thread count into every stage's parameters.
+RunParams with_threads(RunParams p) {
+  p.ingest.threads = p.remesh.threads = p.segment.threads = p.texture.threads = p.threads;
+  return p;
+}
+
+/// The georeference as glTF/3D Tiles extras: SRS, origin and the origin's latitude/longitude/height.
+nlohmann::json georeference_extras(const Georef& georef) {
+  if (!georef.known()) return nlohmann::json::object();
+  const Geodetic g = local_to_geodetic(georef, {0, 0, 0});
+  return {{"srs", georef.srs},
+          {"srs_origin", {georef.origin.x, georef.origin.y, georef.origin.z}},
+          {"origin_lat_lon_height", {g.lat_deg, g.lon_deg, g.height_m}}};
+}
+
+}  // namespace
+
+nlohmann::json run_parameters_json(const RunParams& p) {
+  nlohmann::json aoi = nullptr;
+  if (p.ingest.aoi) aoi = {(*p.ingest.aoi)[0], (*p.ingest.aoi)[1], (*p.ingest.aoi)[2], (*p.ingest.aoi)[3]};
+  const RemeshParams& r = p.remesh;
+  const SegmentParams& s = p.segment;
+  const TextureParams& t = p.texture;
+  const LodParams& l = p.lod;
+  return {{"input", p.input},
+          {"aoi", aoi},
+          {"threads", p.threads},
+          {"remesh",
+           {{"voxel", r.voxel_size},
+            {"sign", to_string(r.sign)},
+            {"band", to_string(r.band)},
+            {"sign_neighbours", r.sign_neighbours},
+            {"surface_gate", r.surface_gate},
+            {"outlier_angle_deg", r.outlier_angle_deg},
+            {"keep_components_above", r.keep_components_above},
+            {"max_memory_bytes", r.max_memory_bytes}}},
+          {"segment",
+           {{"bare_earth", p.bare_earth.empty() ? std::string("estimated") : p.bare_earth},
+            {"refine", to_string(s.refine)},
+            {"plane_distance", s.plane_distance},
+            {"plane_angle_deg", s.plane_angle_deg},
+            {"min_plane_area", s.min_plane_area},
+            {"wall_max_nz", s.wall_max_nz},
+            {"clutter_max_radius", s.clutter_max_radius},
+            {"clutter_max_area", s.clutter_max_area},
+            {"building_min_area", s.building_min_area},
+            {"building_min_height", s.building_min_height},
+            {"bare_earth_cell", s.bare_earth.cell}}},
+          {"texture",
+           {{"texel", t.texel_size},
+            {"page_size", t.page_size},
+            {"gutter", t.gutter},
+            {"chart_angle_deg", t.chart_angle_deg},
+            {"max_stretch", t.max_stretch},
+            {"ray_distance", t.ray_distance}}},
+          {"lod",
+           {{"coplanar_angle_deg", l.coplanar_angle_deg},
+            {"coplanar_distance", l.coplanar_distance},
+            {"vertical_wall_deg", l.vertical_wall_deg},
+            {"min_run_length", l.min_run_length},
+            {"ground_quantile", l.ground_quantile},
+            {"corner_merge_distance", l.corner_merge_distance},
+            {"max_corner_shift", l.max_corner_shift},
+            {"planarity_tolerance", l.planarity_tolerance},
+            {"fallback", l.fallback}}}};
+}
+
+RunOutcome run_pipeline(const RunParams& given) {
+  const RunParams params = with_threads(given);
+  if (params.output_dir.empty()) throw UsageError("run: the output folder (-o) is empty");
+  const std::size_t caster_builds_before = RayCaster::builds();
+  RunOutcome outcome;
+  RunReport& report = outcome.report;
+  report.command = "run";
+  report.parameters = run_parameters_json(params);
+
+  Ingested in = ingest_stage(params.input, params.ingest, report);
+  diagnose_stage(in, params.threads, report);
+  const TriangleSoup remeshed = soup_from_mesh(remesh_stage(in.soup, params.remesh, report));
+  const Segmentation segmentation = segment_stage(remeshed, params.bare_earth, params.segment, report);
+  // One Source for every stage that reads the input: textures decoded once, one ray caster.
+  const Georef georef = in.georef;
+  const Source source(std::move(in.soup), georef, params.threads);
+  TexturedMesh textured = texture_stage(remeshed, source, params.texture, &segmentation.segment, report);
+
+  OutputDir out(params.output_dir);
+  StageTimer write_timer("write");
+  auto timed = [&](const char* name, const auto& fn) {
+    const auto t0 = std::chrono::steady_clock::now();
+    fn();
+    write_timer.report().counts[std::string("seconds_") + name] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  timed("remeshed_ply", [&] { write_ply(out.path("remeshed.ply"), remeshed); });
+  timed("segmented_ply", [&] { write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation); });
+  const nlohmann::json extras = georeference_extras(georef);
+  if (!extras.empty()) report.extra["georeference"] = extras;
+  timed("textured", [&] { write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump()); });
+  report.stages.push_back(write_timer.finish());
+
+  auto out_path = [&](const std::string& rel) { return out.path(rel); };
+  PlaneAtlasParams atlas_params;
+  atlas_params.texel_size = params.texture.texel_size;
+  atlas_params.threads = params.threads;
+  plane_atlas_stage(remeshed, segmentation, source, atlas_params, out_path, report);
+  LodStageResult lod =
+      lod_stage(remeshed, segmentation, source, georef, params.lod, params.texture, extras.dump(), out_path, report);
+  outcome.buildings = lod.models.size();
+  outcome.ok = lod.ok;
+  outcome.fallback = lod.fallback;
+  outcome.failed = lod.failed;
+  report.extra["source_ray_caster_builds"] = source.caster_builds();
+  report.extra["ray_caster_builds"] = RayCaster::builds() - caster_builds_before;
+  report.extra["source_ray_caster_seconds"] = source.caster_seconds();
+  write_json_file(out.path("report.json"), report.to_json());
+  out.commit();
+  return outcome;
+}
+
+}  // namespace owt

@@ -3,5 +3,5 @@ file(GLOB OWT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_
 foreach(src ${OWT_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE owt benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE owt_eval owt benchmark::benchmark)
 endforeach()

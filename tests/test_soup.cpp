@@ -1,5 +1,7 @@
-// TriangleSoup helpers: splitting a soup into per-group parts with their own vertices.
+// Core helpers on plain types: per-group soup parts, face adjacency, union-find.
+#include <owt/adjacency.hpp>
 #include <owt/soup.hpp>
+#include <owt/union_find.hpp>
 
 #include <gtest/gtest.h>
 
@@ -25,4 +27,59 @@ TEST(Soup, SplitByFaceGroupKeepsOnlyEachGroupsVertices) {
     EXPECT_EQ(parts[1].corner(1, k).x, s.corner(2, k).x);
   }
   EXPECT_NEAR(parts[0].area() + parts[1].area(), 1.5, 1e-12);
+}
+
+TEST(Adjacency, ManifoldNonManifoldAndWeldedEdges) {
+  // Tetrahedron: every face has three neighbours, and adjacency is symmetric.
+  owt::TriangleSoup t;
+  t.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  t.triangles = {{0, 2, 1}, {0, 1, 3}, {1, 2, 3}, {0, 3, 2}};
+  const owt::FaceAdjacency a = owt::face_adjacency(t, nullptr, 2);
+  ASSERT_EQ(a.size(), 4u);
+  for (std::size_t f = 0; f < 4; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int32_t g = a[f][k];
+      ASSERT_GE(g, 0);
+      ASSERT_NE(std::size_t(g), f);
+      // g's slot for the same edge points back at f.
+      const owt::Tri& tf = t.triangles[f];
+      const owt::Tri& tg = t.triangles[std::size_t(g)];
+      int back = -1;
+      for (int m = 0; m < 3; ++m)
+        if ((tg[m] == tf[(k + 1) % 3] && tg[(m + 1) % 3] == tf[k]) || (tg[m] == tf[k] && tg[(m + 1) % 3] == tf[(k + 1) % 3]))
+          back = m;
+      ASSERT_GE(back, 0);
+      EXPECT_EQ(a[std::size_t(g)][back], int32_t(f));
+    }
+  // A fin: three faces on edge (0,1) is non-manifold, so none of them is joined across it.
+  owt::TriangleSoup fin;
+  fin.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}};
+  fin.triangles = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}};
+  const owt::FaceAdjacency b = owt::face_adjacency(fin);
+  for (const auto& slots : b)
+    for (int32_t g : slots) EXPECT_EQ(g, -1);
+  // Two triangles with their own copies of the shared edge's vertices join only through a weld.
+  owt::TriangleSoup split;
+  split.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
+  split.triangles = {{0, 1, 2}, {4, 3, 5}};
+  EXPECT_EQ(owt::face_adjacency(split)[0][1], -1);
+  const std::vector<uint32_t> weld = {0, 1, 2, 1, 2, 3};
+  const owt::FaceAdjacency w = owt::face_adjacency(split, &weld);
+  EXPECT_EQ(w[0][1], 1);
+  EXPECT_EQ(w[1][0], 0);
+}
+
+TEST(UnionFind, SmallestIndexIsTheRootWhateverTheOrder) {
+  owt::UnionFind<uint32_t> a(6), b(6);
+  a.unite(5, 3);
+  a.unite(3, 1);
+  EXPECT_TRUE(a.unite(4, 2));
+  EXPECT_FALSE(a.unite(2, 4));
+  b.unite(1, 3);
+  b.unite(2, 4);
+  b.unite(3, 5);
+  for (uint32_t i = 0; i < 6; ++i) EXPECT_EQ(a.find(i), b.find(i));
+  EXPECT_EQ(a.find(5), 1u);
+  EXPECT_EQ(a.find(4), 2u);
+  EXPECT_EQ(a.find(0), 0u);
 }

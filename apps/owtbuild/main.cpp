@@ -229,8 +229,9 @@ int main(int argc, char** argv) {
     if (*seg) {
       owt::RunReport report;
       owt::Ingested in = owt::ingest_stage(seg_input, owt::IngestParams{}, report);
-      owt::Segmentation s = owt::segment_stage(in.soup, bare_earth, segment_params, report);
-      owt::write_segmented_ply(seg_out, in.soup, s);
+      owt::Surface surface = owt::make_surface(std::move(in.soup), common.threads);
+      owt::segment_stage(surface, bare_earth, segment_params, report);
+      owt::write_segmented_ply(seg_out, surface.mesh, surface.segmentation);
       owt::log_info("segment: wrote " + seg_out);
       return 0;
     }
@@ -239,7 +240,8 @@ int main(int argc, char** argv) {
       owt::Ingested mesh = owt::ingest_stage(tex_input, owt::IngestParams{}, report);
       owt::Ingested source_input = owt::ingest_stage(tex_source, ingest_params("", common.threads), report);
       const owt::Source source(std::move(source_input.soup), source_input.georef, common.threads);
-      owt::TexturedMesh tm = owt::texture_stage(mesh.soup, source, texture_params, nullptr, report);
+      const owt::Surface surface = owt::make_surface(std::move(mesh.soup), common.threads);
+      owt::TexturedMesh tm = owt::texture_stage(surface, source, texture_params, report);
       owt::OutputDir out(tex_out);
       owt::write_textured_mesh(tm, out.staging_dir(), "textured");
       out.commit();

@@ -2,6 +2,7 @@
 /// `owtbuild eval`: quality measures of docs/quality.md against a truth folder
 /// (truth/truth.json "owtbuild-eval-truth/1", as written by owtbuild synth and by independent
 /// generators).
+#include <owt/distance.hpp>
 #include <owt/image.hpp>
 #include <owt/polygon.hpp>
 #include <owt/soup.hpp>
@@ -16,30 +17,6 @@
 #include <vector>
 
 namespace owt {
-
-struct DistanceParams {
-  double samples_per_m2 = 50;       ///< area-uniform sample density on each surface
-  std::size_t max_samples = 2000000;  ///< per surface; density is lowered to fit
-  uint64_t seed = 1;                ///< deterministic sampling
-  int threads = 0;
-};
-
-struct DistanceStats {
-  double mean = 0, rms = 0, p95 = 0, max = 0;
-  std::size_t samples = 0;
-};
-
-struct SymmetricDistance {
-  DistanceStats a_to_b, b_to_a, both;  ///< both = the union of the two sample sets
-};
-
-/// Symmetric nearest-surface distance between two triangle soups (area-uniform samples on
-/// each, exact point-triangle distances through an AABB tree). Throws UsageError on an empty soup.
-SymmetricDistance symmetric_distance(const TriangleSoup& a, const TriangleSoup& b,
-                                     const DistanceParams& params = {});
-
-/// Area-uniform deterministic sample points on a soup (for measures and tests).
-std::vector<Vec3> sample_surface(const TriangleSoup& soup, std::size_t count, uint64_t seed);
 
 struct SegmentationParams {
   /// A result face belongs to a true surface when its centroid is within this distance of it.
@@ -108,9 +85,6 @@ TriangleSoup true_building_solid(const TrueBuilding& building);
 TriangleSoup true_building_surfaces(const Truth& truth);
 /// The visible terrain mesh of a truth (terrain_visible, or terrain when no visible mesh is given).
 TriangleSoup load_true_terrain(const Truth& truth);
-
-/// Statistics of a set of distances (nearest rank p95; mean/rms/max). Empty input gives zeros.
-DistanceStats distance_stats(std::vector<double> distances);
 
 
 struct GroundSegmentationStats {

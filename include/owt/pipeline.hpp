@@ -9,6 +9,7 @@
 #include <owt/texture.hpp>
 #include <owt/report.hpp>
 #include <owt/source.hpp>
+#include <owt/surface.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -28,21 +29,23 @@ Ingested ingest_stage(const std::string& input, const IngestParams& params, RunR
 /// Remesh as a reported stage ("remesh"): the counts of RemeshResult, warnings, timing.
 SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, RunReport& report);
 
-/// Segmentation as a reported stage ("segment"); `bare_earth_path` empty = estimated.
-Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_earth_path, const SegmentParams& params,
-                           RunReport& report);
+/// Segmentation as a reported stage ("segment") into surface.segmentation, over the surface's
+/// adjacency; `bare_earth_path` empty = estimated.
+void segment_stage(Surface& surface, const std::string& bare_earth_path, const SegmentParams& params,
+                   RunReport& report);
 
 /// Diagnostics of the raw input as a reported stage ("diagnose"): the `info` counts.
 void diagnose_stage(const Ingested& input, int threads, RunReport& report);
 
-/// Retexturing as a reported stage ("texture"): atlas + bake of `mesh` from `source`.
-TexturedMesh texture_stage(const TriangleSoup& mesh, const Source& source, const TextureParams& params,
-                           const std::vector<int32_t>* face_segment, RunReport& report);
+/// Retexturing as a reported stage ("texture"): atlas + bake of the surface from `source`
+/// (charts seeded with its planar segments when it is segmented).
+TexturedMesh texture_stage(const Surface& surface, const Source& source, const TextureParams& params,
+                           RunReport& report);
 
 /// The artist plane atlas of every building as a reported stage ("plane_atlas"): writes
 /// `<dir>/buildings/<id>/planes.png` and `planes.json` through `out` (path mapper of an
 /// OutputDir). Returns the number of atlases written.
-std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
+std::size_t plane_atlas_stage(const Surface& surface, const Source& source,
                               const PlaneAtlasParams& params,
                               const std::function<std::string(const std::string&)>& out, RunReport& report);
 
@@ -58,7 +61,7 @@ struct LodStageResult {
 /// `model.glb` (extras: georeference) and `buildings.city.json` through `out`. Per-building
 /// status, reason, polygon/face counts and distance to the remeshed building surface go into
 /// report.extra["buildings"].
-LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
+LodStageResult lod_stage(const Surface& surface, const Source& source,
                          const Georef& georef, const LodParams& params,
                          const TextureParams& texture, const std::string& extras_json,
                          const std::function<std::string(const std::string&)>& out, RunReport& report);

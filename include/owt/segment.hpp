@@ -13,6 +13,7 @@
 ///     (multi-label alpha-expansion or sequential binary cuts), merge of near-coplanar neighbours,
 ///     absorption of tiny segments; curved segments (quadric fit: tree crowns, blobs) are clutter;
 ///  5. instances: connected groups of planar non-ground faces with a wall or enough height.
+#include <owt/adjacency.hpp>
 #include <owt/io.hpp>
 #include <owt/mesh.hpp>
 #include <owt/soup.hpp>
@@ -137,10 +138,11 @@ struct Segmentation {
 };
 
 /// Segments a triangle surface (faces joined across edges shared by exactly two faces, on
-/// vertex indices). `bare_earth` may be null (then estimated). Throws UsageError for bad params.
-Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& params = {});
-/// Same on a halfedge mesh (faces in soup_from_mesh order).
-Segmentation segment_mesh(const SurfaceMesh& mesh, const BareEarth* bare_earth, const SegmentParams& params = {});
+/// vertex indices: `adjacency` as face_adjacency(soup) returns it, or null to build it here).
+/// `bare_earth` may be null (then estimated). Throws UsageError for bad params or an adjacency
+/// of another size.
+Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& params = {},
+                          const FaceAdjacency* adjacency = nullptr);
 
 /// The face properties of CONTRACT.md: {"label", "segment", "building"}.
 std::vector<FaceIntProperty> segmentation_properties(const Segmentation& s);

@@ -12,6 +12,7 @@
 ///     gutter dilation so mipmaps show no seams;
 ///  5. artist plane atlas: major walls / roofs rendered orthographically in their own plane.
 /// No Embree / Eigen / CGAL types appear here; the source is read through owt::Source.
+#include <owt/adjacency.hpp>
 #include <owt/image.hpp>
 #include <owt/soup.hpp>
 #include <owt/source.hpp>
@@ -102,10 +103,14 @@ std::vector<int32_t> make_charts(const TriangleSoup& mesh, const TextureParams& 
 
 /// Charts + LSCM + packing: returns `mesh` with corner_uvs, face_material = page and one material
 /// per page, and the page sizes (width, height). Does not bake.
+/// `adjacency`: the mesh's face adjacency through its exact-position weld (for a mesh whose
+/// vertices are unique by position, as every remeshed surface, that is face_adjacency(mesh)),
+/// or null to build it here.
 TriangleSoup make_atlas_uvs(const TriangleSoup& mesh, const TextureParams& params,
                             const std::vector<int32_t>* face_segment, std::vector<std::array<int, 2>>* page_sizes,
                             std::size_t* charts = nullptr, std::size_t* charts_split = nullptr,
-                            double* seconds_charts = nullptr, double* seconds_pack = nullptr);
+                            double* seconds_charts = nullptr, double* seconds_pack = nullptr,
+                            const FaceAdjacency* adjacency = nullptr);
 
 /// Bakes `source` (the textured input, its decoded textures and its ray caster) onto
 /// `destination`, which must carry corner_uvs and face_material = page index into `page_sizes`.
@@ -117,7 +122,8 @@ std::vector<Image> bake(const TriangleSoup& destination, const std::vector<std::
 /// The whole stage: atlas for `destination`, baked from `source`. Throws UsageError for bad
 /// parameters or an empty destination.
 TexturedMesh retexture(const TriangleSoup& destination, const Source& source, const TextureParams& params = {},
-                       const std::vector<int32_t>* face_segment = nullptr);
+                       const std::vector<int32_t>* face_segment = nullptr,
+                       const FaceAdjacency* adjacency = nullptr);
 
 /// Writes `<dir>/<stem>_atlas<i>.png`, `<dir>/<stem>.obj` (+ .mtl) and `<dir>/<stem>.glb`
 /// (glb with `extras_json` and positions relative to `offset`). Sets the materials' texture_path

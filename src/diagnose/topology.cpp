@@ -4,6 +4,7 @@
 /// through a vertex -> corner table (counting sort, no std::map) processed vertex by vertex in
 /// parallel with TBB. See docs/diagnose.md for the definitions and the algorithm.
 #include <owt/diagnose.hpp>
+#include <owt/union_find.hpp>
 #include <owt/error.hpp>
 
 #include "diagnose/internal.hpp"
@@ -30,26 +31,6 @@ using diagnose_detail::run_with_threads;
 constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
 
 inline bool distinct_indices(const Tri& t) { return t[0] != t[1] && t[1] != t[2] && t[0] != t[2]; }
-
-/// Union-find with path halving over a dense index range.
-struct UnionFind {
-  std::vector<uint32_t> parent;
-  explicit UnionFind(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
-  uint32_t find(uint32_t x) {
-    while (parent[x] != x) {
-      parent[x] = parent[parent[x]];
-      x = parent[x];
-    }
-    return x;
-  }
-  void unite(uint32_t a, uint32_t b) {
-    a = find(a);
-    b = find(b);
-    if (a == b) return;
-    if (a < b) std::swap(a, b);
-    parent[a] = b;  // smaller index becomes the root: result independent of thread count
-  }
-};
 
 /// Per-thread accumulator of the per-edge pass.
 struct EdgeCounts {
@@ -218,7 +199,8 @@ void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
   d.nonmanifold_vertices = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, V, 1024), std::size_t(0),
       [&](const tbb::blocked_range<std::size_t>& r, std::size_t acc) {
-        std::vector<uint32_t> faces, sides, parent, cs;
+        std::vector<uint32_t> faces, sides, cs;
+        UnionFind<uint32_t> sets;
         for (std::size_t v = r.begin(); v < r.end(); ++v) {
           faces.clear();
           sides.clear();
@@ -234,12 +216,7 @@ void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
           const std::size_t n = faces.size();
           if (n == 1) fan_rep[cs[0]] = cs[0];
           if (n < 2) continue;
-          parent.resize(n);
-          std::iota(parent.begin(), parent.end(), 0u);
-          auto find = [&](uint32_t x) {
-            while (parent[x] != x) x = parent[x] = parent[parent[x]];
-            return x;
-          };
+          sets.reset(n);
           std::size_t fans = n;
           for (std::size_t i = 0; i < n; ++i)
             for (int s = 0; s < 2; ++s) {
@@ -247,13 +224,9 @@ void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
               if (g == kNone) continue;
               const auto it = std::lower_bound(faces.begin(), faces.end(), g);
               if (it == faces.end() || *it != g) continue;  // cannot happen: g shares the edge at v
-              uint32_t a = find(static_cast<uint32_t>(i)), b = find(static_cast<uint32_t>(it - faces.begin()));
-              if (a != b) {
-                parent[std::max(a, b)] = std::min(a, b);
-                --fans;
-              }
+              if (sets.unite(static_cast<uint32_t>(i), static_cast<uint32_t>(it - faces.begin()))) --fans;
             }
-          for (std::size_t i = 0; i < n; ++i) fan_rep[cs[i]] = cs[find(static_cast<uint32_t>(i))];
+          for (std::size_t i = 0; i < n; ++i) fan_rep[cs[i]] = cs[sets.find(static_cast<uint32_t>(i))];
           if (fans > 1) ++acc;
         }
         return acc;
@@ -262,7 +235,7 @@ void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
 
   // --- components (faces connected through shared vertices) and boundary loops ---
   {
-    UnionFind uf(V);
+    UnionFind<uint32_t> uf(V);
     for (const Tri& t : T) {
       uf.unite(t[0], t[1]);
       uf.unite(t[0], t[2]);
@@ -282,7 +255,7 @@ void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
   {
     // Boundary loops: boundary edges joined at their end vertices, a vertex split into its fans
     // (so two loops touching at a bowtie vertex stay two).
-    UnionFind loops(3 * F);
+    UnionFind<uint32_t> loops(3 * F);
     auto node = [&](uint32_t side, int end) {
       const uint32_t f = side / 3, k = side % 3;
       return fan_rep[3 * f + (k + end) % 3];

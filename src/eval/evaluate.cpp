@@ -7,7 +7,7 @@
 #include <owt/texture.hpp>
 #include <owt/io.hpp>
 
-#include "eval/nearest.hpp"
+#include "measure/nearest.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -3,9 +3,10 @@
 /// segmentation (recall / precision of true planar faces by output segments), and a planar
 /// region count for low-poly models.
 #include <owt/error.hpp>
+#include <owt/union_find.hpp>
 #include <owt/eval.hpp>
 
-#include "nearest.hpp"
+#include "measure/nearest.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -65,10 +66,10 @@ GroundSegmentationStats ground_segmentation(const TriangleSoup& result, const st
   if (label.size() != result.num_faces())
     throw UsageError("ground segmentation: " + std::to_string(label.size()) + " labels for " +
                      std::to_string(result.num_faces()) + " faces");
-  const eval_detail::NearestTriangle tb(true_buildings), tt(true_terrain);
+  const measure_detail::NearestTriangle tb(true_buildings), tt(true_terrain);
   const std::size_t n = result.num_faces();
   std::vector<uint8_t> truth_class(n, 2);
-  eval_detail::parallel_for_index(n, params.threads, [&](std::size_t b, std::size_t e) {
+  measure_detail::parallel_for_index(n, params.threads, [&](std::size_t b, std::size_t e) {
     for (std::size_t f = b; f < e; ++f) {
       const Vec3 c = centroid(result, f);
       const double db = tb.nearest(c).distance, dt = tt.nearest(c).distance;
@@ -153,7 +154,7 @@ PlaneSegmentationStats plane_segmentation(const TriangleSoup& result, const std:
   const std::size_t n = result.num_faces();
   std::vector<int> owner(n, -1);
   if (!planes.empty())
-    eval_detail::parallel_for_index(n, params.threads, [&](std::size_t b, std::size_t e) {
+    measure_detail::parallel_for_index(n, params.threads, [&](std::size_t b, std::size_t e) {
       for (std::size_t f = b; f < e; ++f) {
         const Vec3 c = centroid(result, f);
         if (!(c.x >= all.min.x && c.x <= all.max.x && c.y >= all.min.y && c.y <= all.max.y)) continue;
@@ -240,12 +241,7 @@ std::size_t count_planar_regions(const TriangleSoup& soup, double angle_deg, dou
     const double l = norm(av);
     if (l > 0 && std::isfinite(l)) normal[f] = av / l, valid[f] = 1;
   }
-  std::vector<std::size_t> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](std::size_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
+  UnionFind<std::size_t> sets(n);
   const double cos_max = std::cos(angle_deg * M_PI / 180.0);
   auto same_plane = [&](std::size_t f, std::size_t g) {
     if (dot(normal[f], normal[g]) < cos_max) return false;
@@ -264,10 +260,10 @@ std::size_t count_planar_regions(const TriangleSoup& soup, double angle_deg, dou
   for (const auto& [key, faces] : edges)
     for (std::size_t i = 0; i < faces.size(); ++i)
       for (std::size_t j = i + 1; j < faces.size(); ++j)
-        if (same_plane(faces[i], faces[j])) parent[find(faces[i])] = find(faces[j]);
+        if (same_plane(faces[i], faces[j])) sets.unite(faces[i], faces[j]);
   std::size_t regions = 0;
   for (std::size_t f = 0; f < n; ++f)
-    if (valid[f] && find(f) == f) ++regions;
+    if (valid[f] && sets.find(f) == f) ++regions;
   return regions;
 }
 

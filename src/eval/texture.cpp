@@ -6,7 +6,7 @@
 #include <owt/synth.hpp>
 #include <owt/texture.hpp>
 
-#include "eval/nearest.hpp"
+#include "measure/nearest.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -110,7 +110,7 @@ TextureQuality texture_quality(const TriangleSoup& textured, const std::vector<I
   const double want = std::ceil(total * params.samples_per_m2);
   const std::size_t n = want < double(params.max_samples) ? std::max<std::size_t>(1, std::size_t(want)) : params.max_samples;
 
-  const eval_detail::NearestTriangle nearest(truth.soup);
+  const measure_detail::NearestTriangle nearest(truth.soup);
   const std::size_t nclass = truth.fns.size();
   // Per sample: class index and squared / absolute error, written in parallel, summed in order.
   struct S {
@@ -119,12 +119,12 @@ TextureQuality texture_quality(const TriangleSoup& textured, const std::vector<I
     float se = 0, ae = 0;
   };
   std::vector<S> out(n);
-  eval_detail::parallel_for_index(n, params.threads, [&](std::size_t b, std::size_t e) {
+  measure_detail::parallel_for_index(n, params.threads, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
-      const double u = (double(i) + eval_detail::unit_random(params.seed, i, 0)) / double(n) * total;
+      const double u = (double(i) + measure_detail::unit_random(params.seed, i, 0)) / double(n) * total;
       std::size_t f = std::size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin());
       if (f >= nf) f = last;
-      const double s = std::sqrt(eval_detail::unit_random(params.seed, i, 1)), r2 = eval_detail::unit_random(params.seed, i, 2);
+      const double s = std::sqrt(measure_detail::unit_random(params.seed, i, 1)), r2 = measure_detail::unit_random(params.seed, i, 2);
       const std::array<double, 3> bc{1 - s, s * (1 - r2), s * r2};
       const Vec3 p = textured.corner(f, 0) * bc[0] + textured.corner(f, 1) * bc[1] + textured.corner(f, 2) * bc[2];
       const auto hit = nearest.nearest(p);

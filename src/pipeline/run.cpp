@@ -9,6 +9,7 @@
 #include <owt/output.hpp>
 #include <owt/pipeline.hpp>
 #include <owt/source.hpp>
+#include <owt/surface.hpp>
 
 #include <chrono>
 #include <fstream>
@@ -96,12 +97,14 @@ RunOutcome run_pipeline(const RunParams& given) {
 
   Ingested in = ingest_stage(params.input, params.ingest, report);
   diagnose_stage(in, params.threads, report);
-  const TriangleSoup remeshed = soup_from_mesh(remesh_stage(in.soup, params.remesh, report));
-  const Segmentation segmentation = segment_stage(remeshed, params.bare_earth, params.segment, report);
+  // One Surface for every stage after the remesh: its adjacency is built once, segmentation
+  // annotates it, texture / plane atlas / low-poly read those annotations.
+  Surface surface = make_surface(soup_from_mesh(remesh_stage(in.soup, params.remesh, report)), params.threads);
+  segment_stage(surface, params.bare_earth, params.segment, report);
   // One Source for every stage that reads the input: textures decoded once, one ray caster.
   const Georef georef = in.georef;
   const Source source(std::move(in.soup), georef, params.threads);
-  TexturedMesh textured = texture_stage(remeshed, source, params.texture, &segmentation.segment, report);
+  TexturedMesh textured = texture_stage(surface, source, params.texture, report);
 
   OutputDir out(params.output_dir);
   StageTimer write_timer("write");
@@ -111,8 +114,8 @@ RunOutcome run_pipeline(const RunParams& given) {
     write_timer.report().counts[std::string("seconds_") + name] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
-  timed("remeshed_ply", [&] { write_ply(out.path("remeshed.ply"), remeshed); });
-  timed("segmented_ply", [&] { write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation); });
+  timed("remeshed_ply", [&] { write_ply(out.path("remeshed.ply"), surface.mesh); });
+  timed("segmented_ply", [&] { write_segmented_ply(out.path("segmented.ply"), surface.mesh, surface.segmentation); });
   const nlohmann::json extras = georeference_extras(georef);
   if (!extras.empty()) report.extra["georeference"] = extras;
   timed("textured", [&] { write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump()); });
@@ -122,9 +125,9 @@ RunOutcome run_pipeline(const RunParams& given) {
   PlaneAtlasParams atlas_params;
   atlas_params.texel_size = params.texture.texel_size;
   atlas_params.threads = params.threads;
-  plane_atlas_stage(remeshed, segmentation, source, atlas_params, out_path, report);
+  plane_atlas_stage(surface, source, atlas_params, out_path, report);
   LodStageResult lod =
-      lod_stage(remeshed, segmentation, source, georef, params.lod, params.texture, extras.dump(), out_path, report);
+      lod_stage(surface, source, georef, params.lod, params.texture, extras.dump(), out_path, report);
   outcome.buildings = lod.models.size();
   outcome.ok = lod.ok;
   outcome.fallback = lod.fallback;

@@ -2,7 +2,7 @@
 // timings into the run report.
 #include <owt/error.hpp>
 #include <owt/log.hpp>
-#include <owt/eval.hpp>
+#include <owt/distance.hpp>
 #include <owt/image.hpp>
 #include <owt/polygon.hpp>
 #include <owt/pipeline.hpp>
@@ -56,12 +56,13 @@ SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, R
   return std::move(r.mesh);
 }
 
-Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_earth_path, const SegmentParams& params,
-                           RunReport& report) {
+void segment_stage(Surface& surface, const std::string& bare_earth_path, const SegmentParams& params,
+                   RunReport& report) {
   StageTimer timer("segment");
   std::unique_ptr<BareEarth> given;
   if (!bare_earth_path.empty()) given = std::make_unique<BareEarth>(read_bare_earth(bare_earth_path, params.bare_earth));
-  Segmentation s = segment_mesh(mesh, given.get(), params);
+  surface.segmentation = segment_mesh(surface.mesh, given.get(), params, &surface.adjacency);
+  const Segmentation& s = surface.segmentation;
   for (const std::string& w : s.warnings) log_warning(w);
   timer.report().counts = segmentation_counts(s);
   timer.report().counts["bare_earth"] = bare_earth_path.empty() ? std::string("estimated") : bare_earth_path;
@@ -69,7 +70,6 @@ Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_ear
   report.stages.push_back(timer.finish());
   log_info("segment: " + std::to_string(s.buildings) + " buildings, " + std::to_string(s.walls) + " walls, " +
            std::to_string(s.roofs) + " roofs");
-  return s;
 }
 
 void diagnose_stage(const Ingested& input, int threads, RunReport& report) {
@@ -81,10 +81,12 @@ void diagnose_stage(const Ingested& input, int threads, RunReport& report) {
   report.stages.push_back(timer.finish());
 }
 
-TexturedMesh texture_stage(const TriangleSoup& mesh, const Source& source, const TextureParams& params,
-                           const std::vector<int32_t>* face_segment, RunReport& report) {
+TexturedMesh texture_stage(const Surface& surface, const Source& source, const TextureParams& params,
+                           RunReport& report) {
   StageTimer timer("texture");
-  TexturedMesh tm = retexture(mesh, source, params, face_segment);
+  // Charts are seeded with the segmentation's planes when there is one.
+  const std::vector<int32_t>* face_segment = surface.segmented() ? &surface.segmentation.segment : nullptr;
+  TexturedMesh tm = retexture(surface.mesh, source, params, face_segment, &surface.adjacency);
   timer.report().counts = {{"texel_size", params.texel_size},
                            {"charts", tm.charts},
                            {"charts_split", tm.charts_split},
@@ -101,10 +103,12 @@ TexturedMesh texture_stage(const TriangleSoup& mesh, const Source& source, const
   return tm;
 }
 
-std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
+std::size_t plane_atlas_stage(const Surface& surface, const Source& source,
                               const PlaneAtlasParams& params,
                               const std::function<std::string(const std::string&)>& out, RunReport& report) {
   StageTimer timer("plane_atlas");
+  const TriangleSoup& mesh = surface.mesh;
+  const Segmentation& seg = surface.segmentation;
   std::vector<std::vector<uint32_t>> faces_of(seg.buildings);
   for (std::size_t f = 0; f < seg.building.size(); ++f)
     if (seg.building[f] >= 0 && std::size_t(seg.building[f]) < faces_of.size())
@@ -128,11 +132,13 @@ std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg,
   return written;
 }
 
-LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
+LodStageResult lod_stage(const Surface& surface, const Source& source,
                          const Georef& georef, const LodParams& params,
                          const TextureParams& texture, const std::string& extras_json,
                          const std::function<std::string(const std::string&)>& out, RunReport& report) {
   StageTimer timer("lod");
+  const TriangleSoup& mesh = surface.mesh;
+  const Segmentation& seg = surface.segmentation;
   LodStageResult res;
   res.models = build_models(mesh, seg, params);
   const std::vector<TriangleSoup> building_surfaces = split_by_face_group(mesh, seg.building, seg.buildings);

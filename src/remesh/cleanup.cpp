@@ -2,6 +2,7 @@
 /// around a crossing and drop the two others, leaving a vertex with two fans) are resolved by
 /// removing the smaller fans; edge-connected components are labelled for the component filter.
 #include "remesh/remesh_internal.hpp"
+#include <owt/union_find.hpp>
 
 #include <tbb/parallel_for.h>
 
@@ -10,24 +11,6 @@
 #include <numeric>
 
 namespace owt::remesh_detail {
-namespace {
-
-struct UnionFind {
-  std::vector<uint32_t> p;
-  explicit UnionFind(std::size_t n) : p(n) { std::iota(p.begin(), p.end(), 0u); }
-  uint32_t find(uint32_t x) {
-    while (p[x] != x) x = p[x] = p[p[x]];
-    return x;
-  }
-  void unite(uint32_t a, uint32_t b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) p[std::max(a, b)] = std::min(a, b);
-  }
-};
-
-}  // namespace
-
 /// Fan labelling around vertex v: faces fv[0..n) (all containing v) are grouped by shared
 /// edges (v,w). Returns the number of fans; fan[i] = group of fv[i] (0-based, dense).
 std::size_t vertex_fans(uint32_t v, const uint32_t* fv, std::size_t n, const std::vector<Tri>& tris,
@@ -35,28 +18,21 @@ std::size_t vertex_fans(uint32_t v, const uint32_t* fv, std::size_t n, const std
   // Small local union-find over the n faces; (other vertex, face) pairs sorted to find the
   // faces sharing an edge (v, w). Scratch buffers are thread-local: no allocation per vertex.
   thread_local std::vector<std::pair<uint32_t, uint32_t>> other;
-  thread_local std::vector<uint32_t> parent, id;
+  thread_local UnionFind<uint32_t> sets;
+  thread_local std::vector<uint32_t> id;
   fan.resize(n);
   other.clear();
   for (std::size_t i = 0; i < n; ++i)
     for (int k = 0; k < 3; ++k)
       if (tris[fv[i]][k] != v) other.push_back({tris[fv[i]][k], uint32_t(i)});
   std::sort(other.begin(), other.end());
-  parent.resize(n);
-  std::iota(parent.begin(), parent.end(), 0u);
-  auto find = [&](uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
+  sets.reset(n);
   for (std::size_t i = 1; i < other.size(); ++i)
-    if (other[i].first == other[i - 1].first) {
-      uint32_t a = find(other[i].second), b = find(other[i - 1].second);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
-    }
+    if (other[i].first == other[i - 1].first) sets.unite(other[i].second, other[i - 1].second);
   std::size_t groups = 0;
   id.assign(n, UINT32_MAX);
   for (std::size_t i = 0; i < n; ++i) {
-    uint32_t r = find(uint32_t(i));
+    uint32_t r = sets.find(uint32_t(i));
     if (id[r] == UINT32_MAX) id[r] = uint32_t(groups++);
     fan[i] = id[r];
   }
@@ -121,7 +97,7 @@ std::size_t face_components(const McMesh& m, std::vector<uint32_t>& label) {
   // Every vertex is a single fan (split_pinched_vertices ran), so faces sharing a vertex are
   // connected through edges: a union-find over vertices gives the edge-connected components.
   const std::size_t nf = m.tris.size();
-  UnionFind uf(m.positions.size());
+  UnionFind<uint32_t> uf(m.positions.size());
   for (const Tri& t : m.tris) {
     uf.unite(t[0], t[1]);
     uf.unite(t[0], t[2]);

@@ -1,5 +1,6 @@
 /// SurfaceMesh <-> TriangleSoup conversion and the manifold check that guards it.
 #include <owt/error.hpp>
+#include <owt/union_find.hpp>
 #include <owt/mesh.hpp>
 
 #include "remesh/remesh_internal.hpp"
@@ -39,12 +40,7 @@ ManifoldCheck check_manifold(const TriangleSoup& soup) {
       e.push_back({std::min(a, b) << 32 | std::max(a, b), f, a < b});
     }
   std::sort(e.begin(), e.end(), [](const E& x, const E& y) { return x.key < y.key; });
-  std::vector<uint32_t> parent(good.size());
-  std::iota(parent.begin(), parent.end(), 0u);
-  auto find = [&](uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
+  UnionFind<uint32_t> sets(good.size());
   for (std::size_t i = 0; i < e.size();) {
     std::size_t j = i;
     while (j < e.size() && e[j].key == e[i].key) ++j;
@@ -52,14 +48,11 @@ ManifoldCheck check_manifold(const TriangleSoup& soup) {
     if (n == 1) ++r.boundary_edges;
     if (n >= 3) ++r.nonmanifold_edges;
     if (n == 2 && e[i].fwd == e[i + 1].fwd) ++r.inconsistent_edges;
-    for (std::size_t k = i + 1; k < j; ++k) {
-      uint32_t a = find(e[i].face), b = find(e[k].face);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
-    }
+    for (std::size_t k = i + 1; k < j; ++k) sets.unite(e[i].face, e[k].face);
     i = j;
   }
   for (uint32_t f = 0; f < good.size(); ++f)
-    if (find(f) == f) ++r.components;
+    if (sets.find(f) == f) ++r.components;
   // Vertex fans.
   const std::size_t nv = soup.positions.size();
   std::vector<uint32_t> off(nv + 1, 0);

@@ -5,6 +5,7 @@
 #include "segment/segment_internal.hpp"
 
 #include <owt/error.hpp>
+#include <owt/union_find.hpp>
 #include <owt/io.hpp>
 #include <owt/log.hpp>
 #include <owt/segment.hpp>
@@ -104,7 +105,8 @@ struct DualGraph {
   double mean_edge = 0;
 };
 
-DualGraph build_graph(const TriangleSoup& soup, double convex_eta, std::vector<std::string>& warnings) {
+DualGraph build_graph(const TriangleSoup& soup, const FaceAdjacency& adjacency, double convex_eta,
+                      std::vector<std::string>& warnings) {
   DualGraph g;
   const std::size_t n = soup.num_faces();
   g.n = n;
@@ -125,54 +127,23 @@ DualGraph build_graph(const TriangleSoup& soup, double convex_eta, std::vector<s
     warnings.push_back("segment: the surface is oriented downwards; normals flipped");
     pfor(n, [&](std::size_t f) { g.nrm[f] = -g.nrm[f]; });
   }
-  // Vertex -> faces (CSR, faces ascending). Each face then finds, for each of its edges, the
-  // half-edges {u, v} of the faces around u: an edge with exactly two half-edges in two different
-  // faces joins them. Every face writes only its own three slots; both sides compute the same
-  // values (symmetric formulas), so the result does not depend on the order or thread count.
-  const std::size_t nv = soup.positions.size();
-  Big<uint32_t> off(nv + 1, 0);
-  for (std::size_t f = 0; f < n; ++f)
-    for (int k = 0; k < 3; ++k) ++off[soup.triangles[f][k] + 1];
-  for (std::size_t v = 0; v < nv; ++v) off[v + 1] += off[v];
-  Big<uint32_t> vf(off[nv]);
-  {
-    Big<uint32_t> pos(off.begin(), off.end() - 1);
-    for (std::size_t f = 0; f < n; ++f)
-      for (int k = 0; k < 3; ++k) vf[pos[soup.triangles[f][k]]++] = uint32_t(f);
-  }
+  // Neighbours from the shared adjacency; per edge its length and Katz–Tal angular distance.
   Big<std::array<float, 3>> ad(n);
   pfor(n, [&](std::size_t f) {
     ad[f] = {0, 0, 0};
     const auto& t = soup.triangles[f];
     for (int k = 0; k < 3; ++k) {
-      uint32_t u = t[k], v = t[(k + 1) % 3];
-      if (u == v) continue;
-      if (u > v) std::swap(u, v);
-      int halfedges = 0, other = -1;
-      for (uint32_t i = off[u]; i < off[u + 1]; ++i) {
-        const uint32_t h = vf[i];
-        if (i > off[u] && vf[i - 1] == h) continue;  // a face listed twice (repeated vertex)
-        const auto& th = soup.triangles[h];
-        for (int m = 0; m < 3; ++m) {
-          uint32_t a = th[m], b = th[(m + 1) % 3];
-          if ((a == u && b == v) || (a == v && b == u)) {
-            ++halfedges;
-            if (h != f) other = int(h);
-          }
-        }
-      }
-      if (halfedges != 2 || other < 0) continue;
+      const int32_t other = adjacency[f][k];
+      if (other < 0) continue;
       const uint32_t h = uint32_t(other);
-      float l = float(norm(soup.positions[u] - soup.positions[v]));
+      float l = float(norm(soup.positions[t[k]] - soup.positions[t[(k + 1) % 3]]));
       double c = std::clamp(dot(g.nrm[f], g.nrm[h]), -1.0, 1.0);
       bool concave = dot(g.nrm[f], g.cen[h] - g.cen[f]) > 1e-9 || dot(g.nrm[h], g.cen[f] - g.cen[h]) > 1e-9;
-      g.nb[f][k] = int32_t(h);
+      g.nb[f][k] = other;
       g.len[f][k] = l;
       ad[f][k] = float((concave ? 1.0 : convex_eta) * (1 - c));
     }
   });
-  off = {};
-  vf = {};
   // Every interior edge appears in two slots: sums over slots are twice the sums over edges.
   const double slots = chunk_sum(n, [&](std::size_t f) {
     return double((g.nb[f][0] >= 0) + (g.nb[f][1] >= 0) + (g.nb[f][2] >= 0));
@@ -274,12 +245,7 @@ std::vector<int32_t> grow_regions(const DualGraph& g, const std::vector<uint8_t>
   return reg;
 }
 
-struct UnionFind {
-  std::vector<int32_t> p;
-  explicit UnionFind(std::size_t n) : p(n) { std::iota(p.begin(), p.end(), 0); }
-  int32_t find(int32_t x) { while (p[x] != x) x = p[x] = p[p[x]]; return x; }
-  void unite(int32_t a, int32_t b) { a = find(a); b = find(b); if (a != b) p[std::max(a, b)] = std::min(a, b); }
-};
+using UnionFind = owt::UnionFind<int32_t>;
 
 /// Recomputes regions from a per-face assignment and renumbers them compactly (order of the
 /// smallest face index), dropping empty ids. Returns the number of regions.
@@ -520,7 +486,8 @@ const char* to_string(RefineMethod m) {
 }
 
 namespace {
-Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P) {
+Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P,
+                              const FaceAdjacency* given_adjacency) {
   const auto t_start = Clock::now();
   Segmentation S;
   const std::size_t n = soup.num_faces();
@@ -544,7 +511,9 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   }
   S.seconds_bare_earth = since(t0);
   t0 = Clock::now();
-  DualGraph g = build_graph(soup, P.convex_eta, S.warnings);
+  FaceAdjacency built;
+  if (!given_adjacency) built = face_adjacency(soup, nullptr, P.threads);
+  DualGraph g = build_graph(soup, given_adjacency ? *given_adjacency : built, P.convex_eta, S.warnings);
   Big<float> h(n);
   pfor(n, [&](std::size_t f) { h[f] = float(g.cen[f].z - S.bare_earth.height(g.cen[f].x, g.cen[f].y)); });
   S.seconds_graph = since(t0);
@@ -758,18 +727,18 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
 
 }  // namespace
 
-Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P) {
+Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P,
+                          const FaceAdjacency* adjacency) {
   check_params(P);
+  if (adjacency && adjacency->size() != soup.num_faces())
+    throw UsageError("segment: the adjacency has " + std::to_string(adjacency->size()) + " faces, the mesh " +
+                     std::to_string(soup.num_faces()));
   // Every parallel step writes disjoint data or sums in fixed chunks: the result does not
   // depend on the thread count.
   tbb::task_arena arena(P.threads > 0 ? P.threads : tbb::task_arena::automatic);
   Segmentation S;
-  arena.execute([&] { S = segment_in_arena(soup, bare_earth, P); });
+  arena.execute([&] { S = segment_in_arena(soup, bare_earth, P, adjacency); });
   return S;
-}
-
-Segmentation segment_mesh(const SurfaceMesh& mesh, const BareEarth* bare_earth, const SegmentParams& params) {
-  return segment_mesh(soup_from_mesh(mesh), bare_earth, params);
 }
 
 std::vector<FaceIntProperty> segmentation_properties(const Segmentation& s) {

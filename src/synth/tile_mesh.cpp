@@ -3,6 +3,7 @@
 /// overlaps of neighbouring tiles carry different, intersecting faces; then the planted defects:
 /// holes, bowtie vertices, flipped faces, vertex noise, sinkers and floaters.
 #include "synth/synth_internal.hpp"
+#include <owt/union_find.hpp>
 
 #include <CGAL/Constrained_Delaunay_triangulation_2.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -343,21 +344,16 @@ struct Topo {
   /// Number of edge-connected fans of alive faces around v; `fan` receives a fan id per face.
   int fans(uint32_t v, std::vector<uint32_t>* fs = nullptr, std::vector<int>* fan = nullptr) const {
     std::vector<uint32_t> F = faces_of(v);
-    std::vector<int> parent(F.size());
-    std::iota(parent.begin(), parent.end(), 0);
-    auto find = [&](int x) {
-      while (parent[x] != x) x = parent[x] = parent[parent[x]];
-      return x;
-    };
+    UnionFind<int> sets(F.size());
     for (std::size_t a = 0; a < F.size(); ++a)
       for (std::size_t b = a + 1; b < F.size(); ++b)
         for (uint32_t wa : tris[F[a]])
           if (wa != v && std::find(tris[F[b]].begin(), tris[F[b]].end(), wa) != tris[F[b]].end())
-            parent[find(int(a))] = find(int(b));
+            sets.unite(int(a), int(b));
     int count = 0;
     std::vector<int> id(F.size(), -1), root_id(F.size(), -1);
     for (std::size_t a = 0; a < F.size(); ++a) {
-      int r = find(int(a));
+      int r = sets.find(int(a));
       if (root_id[r] < 0) root_id[r] = count++;
       id[a] = root_id[r];
     }

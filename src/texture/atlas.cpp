@@ -242,7 +242,8 @@ void parameterize(const TriangleSoup& mesh, const std::vector<uint32_t>& weld, c
 
 TriangleSoup make_atlas_uvs(const TriangleSoup& mesh, const TextureParams& params, const std::vector<int32_t>* face_segment,
                             std::vector<std::array<int, 2>>* page_sizes, std::size_t* charts_out,
-                            std::size_t* splits_out, double* seconds_charts, double* seconds_pack) {
+                            std::size_t* splits_out, double* seconds_charts, double* seconds_pack,
+                            const FaceAdjacency* adjacency) {
   if (!(params.texel_size > 0) || !std::isfinite(params.texel_size)) throw UsageError("texture: texel size must be > 0");
   if (params.page_size < 64 || params.page_size > 32768) throw UsageError("texture: page size must be in [64, 32768]");
   if (params.gutter < 1 || params.gutter > 64) throw UsageError("texture: gutter must be in [1, 64] texels");
@@ -256,11 +257,13 @@ TriangleSoup make_atlas_uvs(const TriangleSoup& mesh, const TextureParams& param
       if (v >= mesh.num_vertices()) throw UsageError("texture: destination has an out-of-range vertex index");
 
   auto t_charts = std::chrono::steady_clock::now();
-  std::vector<int32_t> chart = make_charts(mesh, params, face_segment);
+  const std::vector<uint32_t> weld = tex::weld_exact(mesh, nullptr);
+  FaceAdjacency built;
+  if (!adjacency) built = face_adjacency(mesh, &weld, params.threads);
+  const FaceAdjacency& adj = adjacency ? *adjacency : built;
+  std::vector<int32_t> chart = tex::make_charts(mesh, weld, adj, params, face_segment);
   if (seconds_charts) *seconds_charts = seconds_since(t_charts);
   log_verbose("texture: " + std::to_string(nf) + " faces, charts in " + std::to_string(seconds_since(t_charts)) + " s");
-  std::vector<uint32_t> weld = tex::weld_exact(mesh, nullptr);
-  auto adj = tex::face_adjacency(mesh, weld);
   int32_t nchart = 0;
   for (int32_t c : chart) nchart = std::max(nchart, c + 1);
   std::vector<ChartUV> pending(static_cast<std::size_t>(nchart)), done;

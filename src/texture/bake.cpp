@@ -200,13 +200,13 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
 }
 
 TexturedMesh retexture(const TriangleSoup& destination, const Source& source, const TextureParams& params,
-                       const std::vector<int32_t>* face_segment) {
+                       const std::vector<int32_t>* face_segment, const FaceAdjacency* adjacency) {
   if (destination.num_faces() == 0) throw UsageError("texture: the destination mesh has no faces");
   TexturedMesh out;
   auto t0 = std::chrono::steady_clock::now();
   std::vector<std::array<int, 2>> sizes;
   out.soup = make_atlas_uvs(destination, params, face_segment, &sizes, &out.charts, &out.charts_split,
-                            &out.seconds_charts, &out.seconds_pack);
+                            &out.seconds_charts, &out.seconds_pack, adjacency);
   out.seconds_param = seconds_since(t0);
   out.pages = bake(out.soup, sizes, source, params, &out.bake);
   double total = 0;

@@ -75,14 +75,20 @@ std::size_t components(const std::vector<std::array<int32_t, 3>>& adj, const std
 
 std::vector<int32_t> make_charts(const TriangleSoup& mesh, const TextureParams& params,
                                  const std::vector<int32_t>* face_segment) {
+  const std::vector<uint32_t> weld = tex::weld_exact(mesh, nullptr);
+  return tex::make_charts(mesh, weld, face_adjacency(mesh, &weld, params.threads), params, face_segment);
+}
+
+std::vector<int32_t> tex::make_charts(const TriangleSoup& mesh, const std::vector<uint32_t>& weld,
+                                      const FaceAdjacency& adj, const TextureParams& params,
+                                      const std::vector<int32_t>* face_segment) {
   const std::size_t nf = mesh.num_faces();
   if (face_segment && face_segment->size() != nf)
     throw UsageError("texture: face_segment has " + std::to_string(face_segment->size()) + " entries for " +
                      std::to_string(nf) + " faces");
   if (!(params.chart_angle_deg > 0 && params.chart_angle_deg < 90))
     throw UsageError("texture: chart angle must be in (0, 90) degrees");
-  std::vector<uint32_t> weld = tex::weld_exact(mesh, nullptr);
-  auto adj = tex::face_adjacency(mesh, weld);
+  if (adj.size() != nf) throw UsageError("texture: the adjacency does not match the mesh");
   std::vector<Vec3> normal(nf);
   std::vector<double> area(nf);
   for (std::size_t f = 0; f < nf; ++f) {

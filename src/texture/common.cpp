@@ -1,9 +1,9 @@
 /// Texture module helpers: texture decoding and bilinear sampling, gutter dilation, exact vertex
-/// welding, face adjacency, and the texture quality score (PSNR / MAE / coverage).
+/// welding, and the texture quality score (PSNR / MAE / coverage).
 #include "texture/texture_internal.hpp"
 
 #include <owt/error.hpp>
-#include <owt/eval.hpp>
+#include <random>
 
 #include <tbb/blocked_range.h>
 #include <tbb/info.h>
@@ -158,35 +158,6 @@ std::vector<uint32_t> weld_exact(const TriangleSoup& soup, std::size_t* count) {
   }
   if (count) *count = ids.size();
   return weld;
-}
-
-std::vector<std::array<int32_t, 3>> face_adjacency(const TriangleSoup& soup, const std::vector<uint32_t>& weld) {
-  const std::size_t nf = soup.num_faces();
-  std::vector<std::array<int32_t, 3>> adj(nf, {-1, -1, -1});
-  // (edge key, face*3+k) sorted; runs of exactly two make an adjacency.
-  std::vector<std::pair<uint64_t, uint32_t>> edges;
-  edges.reserve(3 * nf);
-  for (std::size_t f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      uint32_t a = weld[soup.triangles[f][k]], b = weld[soup.triangles[f][(k + 1) % 3]];
-      if (a == b) continue;
-      uint64_t key = (uint64_t(std::min(a, b)) << 32) | std::max(a, b);
-      edges.push_back({key, uint32_t(3 * f + k)});
-    }
-  std::sort(edges.begin(), edges.end());
-  for (std::size_t i = 0; i < edges.size();) {
-    std::size_t j = i;
-    while (j < edges.size() && edges[j].first == edges[i].first) ++j;
-    if (j - i == 2) {
-      uint32_t c0 = edges[i].second, c1 = edges[i + 1].second;
-      if (c0 / 3 != c1 / 3) {
-        adj[c0 / 3][c0 % 3] = int32_t(c1 / 3);
-        adj[c1 / 3][c1 % 3] = int32_t(c0 / 3);
-      }
-    }
-    i = j;
-  }
-  return adj;
 }
 
 }  // namespace tex

@@ -1,5 +1,6 @@
 #pragma once
 /// Internals of the texture module shared by its translation units (not installed).
+#include <owt/adjacency.hpp>
 #include <owt/raycast.hpp>
 #include <owt/texture.hpp>
 
@@ -21,9 +22,10 @@ std::size_t dilate(Image& image, std::vector<uint8_t>& mask, int passes);
 /// Vertices welded by exact position: per vertex of the soup its welded id.
 std::vector<uint32_t> weld_exact(const TriangleSoup& soup, std::size_t* count);
 
-/// Face adjacency through welded edges: for each face and edge k (corners k,k+1), the face
-/// across (only when exactly two faces share the edge), else -1.
-std::vector<std::array<int32_t, 3>> face_adjacency(const TriangleSoup& soup, const std::vector<uint32_t>& weld);
+/// Charts (as make_charts) over a given weld and face adjacency through that weld.
+std::vector<int32_t> make_charts(const TriangleSoup& mesh, const std::vector<uint32_t>& weld,
+                                 const FaceAdjacency& adjacency, const TextureParams& params,
+                                 const std::vector<int32_t>* face_segment);
 
 /// LSCM (least squares conformal map) of one chart: `faces` index the soup's triangles,
 /// `weld` maps vertices to welded ids. Returns per chart corner (3 per face, chart order) a UV in

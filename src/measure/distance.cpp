@@ -1,6 +1,6 @@
 /// Distance measures of docs/quality.md: area-uniform deterministic surface sampling and
-/// symmetric nearest-surface distances through a CGAL AABB tree (the only CGAL TU of src/eval).
-#include <owt/eval.hpp>
+/// symmetric nearest-surface distances through a CGAL AABB tree (the only CGAL TU of src/measure).
+#include <owt/distance.hpp>
 #include <owt/error.hpp>
 
 #include "nearest.hpp"
@@ -19,7 +19,7 @@
 #include <limits>
 
 namespace owt {
-namespace eval_detail {
+namespace measure_detail {
 namespace {
 
 using K = CGAL::Simple_cartesian<double>;
@@ -108,11 +108,11 @@ void parallel_for_index(std::size_t n, int threads, const std::function<void(std
   });
 }
 
-}  // namespace eval_detail
+}  // namespace measure_detail
 
 namespace {
 
-using eval_detail::unit_random;
+using measure_detail::unit_random;
 
 }  // namespace
 
@@ -137,7 +137,7 @@ std::vector<Vec3> sample_surface_mt(const TriangleSoup& soup, std::size_t count,
   }
   if (!(total > 0)) return out;
   out.resize(count);
-  eval_detail::parallel_for_index(count, threads, [&](std::size_t b, std::size_t e) {
+  measure_detail::parallel_for_index(count, threads, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       const double u = (static_cast<double>(i) + unit_random(seed, i, 0)) / static_cast<double>(count) * total;
       std::size_t f = static_cast<std::size_t>(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin());
@@ -201,7 +201,7 @@ SymmetricDistance symmetric_distance(const TriangleSoup& a, const TriangleSoup& 
   // Different seeds per side so that identical surfaces are not sampled at identical points.
   const std::vector<Vec3> pa = sample_surface_mt(a, na, params.seed, params.threads);
   const std::vector<Vec3> pb = sample_surface_mt(b, nb, params.seed ^ 0x5bd1e995ull, params.threads);
-  eval_detail::NearestTriangle ta(a), tb(b);
+  measure_detail::NearestTriangle ta(a), tb(b);
   std::vector<double> dab = tb.distances(pa, params.threads);
   std::vector<double> dba = ta.distances(pb, params.threads);
   SymmetricDistance r;

@@ -1,6 +1,6 @@
 #pragma once
-/// Internal to src/eval: nearest-triangle queries on a soup (CGAL AABB tree behind a pimpl, so
-/// CGAL stays inside distance.cpp), and the counter-based random numbers of the samplers. The texture measures (texture.cpp) take the true surface point
+/// Internal to libowt (src/measure, used by src/eval too): nearest-triangle queries on a soup (CGAL AABB tree behind a pimpl, so
+/// CGAL stays inside src/measure/distance.cpp), and the counter-based random numbers of the samplers. The texture measures (texture.cpp) take the true surface point
 /// and face of each sample from it (closest point + face index, see docs/quality.md).
 #include <owt/soup.hpp>
 
@@ -10,7 +10,7 @@
 #include <memory>
 #include <vector>
 
-namespace owt::eval_detail {
+namespace owt::measure_detail {
 
 /// Counter-based random numbers (SplitMix64 finaliser): the same value in [0, 1) for a
 /// (seed, index, stream) whatever the thread count or the platform's <random>.
@@ -54,4 +54,4 @@ class NearestTriangle {
 /// Runs body(i) for i in [0,n) on `threads` workers (0 = all cores) with TBB.
 void parallel_for_index(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t)>& body);
 
-}  // namespace owt::eval_detail
+}  // namespace owt::measure_detail

@@ -1,0 +1,41 @@
+#pragma once
+/// Sampled surface distances (docs/quality.md "Distance"): area-uniform deterministic samples and
+/// symmetric nearest-surface distances through an AABB tree (CGAL, inside src/measure only).
+/// Used by the stages that report how far a result lies from what it came from (low-poly
+/// models vs the remeshed surface, simplified vs dense) and by `owtbuild eval`.
+#include <owt/soup.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace owt {
+
+struct DistanceParams {
+  double samples_per_m2 = 50;       ///< area-uniform sample density on each surface
+  std::size_t max_samples = 2000000;  ///< per surface; density is lowered to fit
+  uint64_t seed = 1;                ///< deterministic sampling
+  int threads = 0;
+};
+
+struct DistanceStats {
+  double mean = 0, rms = 0, p95 = 0, max = 0;
+  std::size_t samples = 0;
+};
+
+struct SymmetricDistance {
+  DistanceStats a_to_b, b_to_a, both;  ///< both = the union of the two sample sets
+};
+
+/// Symmetric nearest-surface distance between two triangle soups (area-uniform samples on
+/// each, exact point-triangle distances through an AABB tree). Throws UsageError on an empty soup.
+SymmetricDistance symmetric_distance(const TriangleSoup& a, const TriangleSoup& b,
+                                     const DistanceParams& params = {});
+
+/// Area-uniform deterministic sample points on a soup (for measures and tests).
+std::vector<Vec3> sample_surface(const TriangleSoup& soup, std::size_t count, uint64_t seed);
+
+/// Statistics of a set of distances (nearest rank p95; mean/rms/max). Empty input gives zeros.
+DistanceStats distance_stats(std::vector<double> distances);
+
+}  // namespace owt

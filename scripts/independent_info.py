@@ -2,8 +2,9 @@
 """Independent mesh counter to cross-check `owtbuild info` (owt::inspect).
 
 Written separately from the C++ code (python3 + numpy only; on Debian: apt-get install
-python3-numpy). Reads an OBJ production folder (or its metadata.xml), one .obj, or an ASCII /
-binary PLY, and prints JSON with the counts defined in include/owt/diagnose.hpp, on vertex
+python3-numpy). Reads an OBJ production folder (or its metadata.xml), a ContextCapture 3MX export (the .3mx
+layer or its folder: the leaf nodes' OpenCTM RAW/MG1 geometry, decoded with Python's lzma
+module), one .obj, or an ASCII / binary PLY, and prints JSON with the counts defined in include/owt/diagnose.hpp, on vertex
 indices as stored (no welding):
 
   vertices, faces             v lines / PLY vertices; triangles after fan triangulation
@@ -18,9 +19,10 @@ indices as stored (no welding):
 Faces with a repeated vertex index contribute no edges (as in owt::inspect). A production's
 tiles are concatenated in sorted tile-folder order, the finest level of detail of each tile.
 
-usage: independent_info.py <production folder | metadata.xml | file.obj | file.ply>
+usage: independent_info.py <production folder | metadata.xml | 3MX folder | file.3mx | file.obj | file.ply>
 """
 import json
+import lzma
 import os
 import re
 import struct
@@ -152,14 +154,136 @@ def read_ply(path):
     return pos, np.array(tris, dtype=np.int64).reshape(-1, 3)
 
 
+# ---------------------------------------------------------------- 3MX (ContextCapture)
+def find_3mx_layer(path):
+    """The .3mx layer file: the path itself, or the one *.3mx in the folder or its Scene/."""
+    if not os.path.isdir(path):
+        return path if path.lower().endswith(".3mx") else None
+    for d in (path, os.path.join(path, "Scene")):
+        if os.path.isdir(d):
+            found = [os.path.join(d, f) for f in os.listdir(d) if f.lower().endswith(".3mx")]
+            if found:
+                return found[0]
+    return None
+
+
+def ctm_unpack(blob, off, count, size):
+    """An OpenCTM MG1 packed array at blob[off:]: uint32 packed size, 5 LZMA property bytes, LZMA
+    data; decoded, the 4 * count * size bytes hold the integers' bytes in planes, most significant
+    first, each plane component-major. Returns (uint32 array count x size, next offset)."""
+    (packed,) = struct.unpack_from("<I", blob, off)
+    props = blob[off + 4:off + 9]
+    data = blob[off + 9:off + 9 + packed]
+    n = 4 * count * size
+    # The .lzma ("alone") container is exactly the 5 property bytes + the 64-bit decoded size.
+    raw = lzma.decompress(props + struct.pack("<Q", n) + data, format=lzma.FORMAT_ALONE)
+    if len(raw) != n:
+        raise ValueError("LZMA block decodes to %d bytes, expected %d" % (len(raw), n))
+    planes = np.frombuffer(raw, dtype=np.uint8).reshape(4, size, count).astype(np.uint32)
+    value = (planes[0] << 24) | (planes[1] << 16) | (planes[2] << 8) | planes[3]
+    return value.T.copy(), off + 9 + packed
+
+
+def ctm_string(blob, off):
+    (n,) = struct.unpack_from("<I", blob, off)
+    return off + 4 + n
+
+
+def read_ctm(blob):
+    """(positions Vx3 float64, triangles Tx3 int64) of one OpenCTM buffer (RAW or MG1)."""
+    magic, version, method, nv, nt, nuv, nattr, flags = struct.unpack_from("<4sI4s5I", blob, 0)
+    if magic != b"OCTM" or version != 5:
+        raise ValueError("not an OpenCTM v5 buffer")
+    off = ctm_string(blob, 32)
+    if method == b"RAW\0":
+        assert blob[off:off + 4] == b"INDX"
+        tri = np.frombuffer(blob, dtype="<u4", count=3 * nt, offset=off + 4).reshape(nt, 3)
+        off += 4 + 12 * nt
+        assert blob[off:off + 4] == b"VERT"
+        pos = np.frombuffer(blob, dtype="<f4", count=3 * nv, offset=off + 4).reshape(nv, 3)
+    elif method == b"MG1\0":
+        assert blob[off:off + 4] == b"INDX"
+        d, off = ctm_unpack(blob, off + 4, nt, 3)
+        d = d.astype(np.int64)
+        # Undo the index deltas: first index is a running sum; the third is relative to the
+        # first; the second relative to the previous second while the first index repeats, else
+        # to the first.
+        first = np.cumsum(d[:, 0]) % (1 << 32)
+        third = (d[:, 2] + first) % (1 << 32)
+        idx = np.arange(nt)
+        starts = np.ones(nt, dtype=bool)
+        starts[1:] = first[1:] != first[:-1]
+        run_start = np.maximum.accumulate(np.where(starts, idx, 0))
+        c = np.cumsum(d[:, 1])
+        c_before = np.concatenate([[0], c[:-1]])
+        second = (first[run_start] + c - c_before[run_start]) % (1 << 32)
+        tri = np.stack([first, second, third], axis=1)
+        assert blob[off:off + 4] == b"VERT"
+        v, off = ctm_unpack(blob, off + 4, 3 * nv, 1)
+        pos = v.reshape(-1).view(np.float32).reshape(nv, 3)
+    else:
+        raise SystemExit("OpenCTM method %r is not implemented here" % method)
+    return pos.astype(np.float64), tri.astype(np.int64)
+
+
+def read_3mx(path):
+    """The leaves' geometry of a 3MX export: nodes without children, their geometryBuffer
+    resources; node files that are named but absent are skipped, as the reader does."""
+    layer = find_3mx_layer(path)
+    with open(layer, "r", encoding="utf-8") as f:
+        scene = json.load(f)
+    mesh = [l for l in scene["layers"] if l.get("type") == "meshPyramid"][0]
+    todo = [os.path.normpath(os.path.join(os.path.dirname(layer), mesh["root"]))]
+    seen = set()
+    pos_all, tri_all, offset = [], [], 0
+    while todo:
+        f = todo.pop()
+        if not os.path.exists(f) or os.path.realpath(f) in seen:
+            continue
+        seen.add(os.path.realpath(f))
+        with open(f, "rb") as fh:
+            blob = fh.read()
+        assert blob[:5] == b"3MXBO"
+        (hsize,) = struct.unpack_from("<I", blob, 5)
+        header = json.loads(blob[9:9 + hsize].decode("utf-8"))
+        buffers, at = {}, 9 + hsize
+        for r in header.get("resources", []):
+            if r["type"] in ("geometryBuffer", "textureBuffer"):
+                buffers[r["id"]] = (r, blob[at:at + r["size"]])
+                at += r["size"]
+        for node in header["nodes"]:
+            if node.get("children"):
+                todo.extend(os.path.normpath(os.path.join(os.path.dirname(f), c)) for c in node["children"])
+                continue
+            for rid in node.get("resources", []):
+                r, data = buffers[rid]
+                if r["type"] != "geometryBuffer":
+                    continue
+                p, t = read_ctm(data)
+                pos_all.append(p)
+                tri_all.append(t + offset)
+                offset += len(p)
+    return np.concatenate(pos_all), np.concatenate(tri_all)
+
+
+def has_obj_tiles(folder):
+    data = os.path.join(folder, "Data")
+    return os.path.isdir(data) and any(
+        d.startswith("Tile_") and os.path.isdir(os.path.join(data, d)) and
+        any(f.endswith(".obj") for f in os.listdir(os.path.join(data, d))) for d in os.listdir(data))
+
+
 def read_any(path):
+    folder = path if os.path.isdir(path) else os.path.dirname(os.path.abspath(path))
+    if path.lower().endswith(".3mx") or (find_3mx_layer(folder) and not has_obj_tiles(folder)):
+        return read_3mx(path if path.lower().endswith(".3mx") else folder)
     if os.path.isdir(path) or os.path.basename(path) == "metadata.xml":
         return read_production(path)
     if path.lower().endswith(".obj"):
         return read_obj(path)
     if path.lower().endswith(".ply"):
         return read_ply(path)
-    raise SystemExit(f"{path}: unsupported input (expected production folder, .obj or .ply)")
+    raise SystemExit(f"{path}: unsupported input (expected production folder, 3MX export, .obj or .ply)")
 
 
 # ---------------------------------------------------------------- counts

@@ -18,7 +18,7 @@ target_compile_definitions(owt PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK)
 target_link_libraries(owt
   PUBLIC TBB::tbb Threads::Threads OpenMeshCore
   PRIVATE OpenVDB::openvdb CGAL::CGAL Eigen3::Eigen embree ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF
-          nlohmann_json::nlohmann_json pugixml::pugixml PkgConfig::OIIO)
+          nlohmann_json::nlohmann_json pugixml::pugixml PkgConfig::OIIO openctm)
 # CGAL's target adds -frounding-math (which keeps GCC from if-converting float min/max) to every
 # source; the remesh distance kernels do not use CGAL and need those loops vectorized.
 set_source_files_properties(remesh/sign.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")

@@ -29,19 +29,27 @@ struct IngestParams {
 struct Ingested {
   TriangleSoup soup;
   Georef georef;                      ///< from metadata.xml; unknown for a plain mesh file
-  std::string kind;                   ///< "production", "obj", "ply", "gltf"
-  int tiles = 0;                      ///< tiles read (production only)
+  std::string kind;                   ///< "production", "3mx", "obj", "ply", "gltf"
+  int tiles = 0;                      ///< tiles read (production: tile folders; 3mx: leaf nodes)
   std::size_t faces_cropped = 0;      ///< faces removed by the AOI
   std::vector<std::string> warnings;  ///< one line each, naming the file
 };
 
-/// Reads any supported input: a production folder, its metadata.xml, or one .obj/.ply/.glb/.gltf.
+/// Reads any supported input: a production folder, its metadata.xml, a 3MX export (.3mx or its
+/// folder), or one .obj/.ply/.glb/.gltf.
 /// Throws InputError on bad input, UsageError for an AOI that leaves no face.
 Ingested read_input(const std::string& path, const IngestParams& params = {});
 
 /// Reads an OBJ production (folder or metadata.xml path): discovers all tiles (finest LOD per
 /// tile folder) and parses them in parallel.
 Ingested read_production(const std::string& path, const IngestParams& params = {});
+
+/// Reads a ContextCapture 3MX export (the .3mx layer file, or a folder holding one directly or in
+/// Scene/): SRS and SRSOrigin from the layer, the leaf nodes of the .3mxb tree (the finest level
+/// of detail; node files parsed in parallel), OpenCTM geometry in the layer's local frame,
+/// embedded textures kept encoded in Material::texture_data. Node files that are referenced but
+/// absent are skipped with one warning each; a corrupt node file is an InputError naming it.
+Ingested read_3mx(const std::string& path, const IngestParams& params = {});
 
 /// Parses metadata.xml text. `file` names the source in errors.
 Georef parse_metadata_xml(std::string_view xml, const std::string& file);

@@ -1,5 +1,7 @@
 // ContextCapture / iTwin Capture OBJ production ingest: metadata.xml (pugixml), tile discovery
 // (finest level of detail per tile folder), parallel tile parsing, AOI crop; and read_input().
+#include "io/aoi.hpp"
+
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include <owt/log.hpp>
@@ -56,11 +58,15 @@ struct TileFiles {
 };
 
 // Level of detail in a ContextCapture tile file name ("..._L17_0.obj"); -1 when absent.
-int lod_level(const std::string& stem) {
+// Throws InputError naming `file` for a level number that does not fit (more than 9 digits).
+int lod_level(const std::string& stem, const std::string& file) {
   static const std::regex re("_L([0-9]+)(_[0-9]+)?$");
   std::smatch m;
-  if (std::regex_search(stem, m, re)) return std::stoi(m[1]);
-  return -1;
+  if (!std::regex_search(stem, m, re)) return -1;
+  const std::string digits = m[1].str();
+  const std::size_t nz = std::min(digits.find_first_not_of('0'), digits.size());
+  if (digits.size() - nz > 9) throw InputError(file, "level of detail _L" + digits + " in the file name is out of range");
+  return std::stoi(digits);
 }
 
 std::vector<TileFiles> discover_tiles(const fs::path& root) {
@@ -81,7 +87,7 @@ std::vector<TileFiles> discover_tiles(const fs::path& root) {
       if (f.path().extension() != ".obj") continue;
       if (!path_is_inside(f.path().string(), root.string()))
         throw InputError(f.path().string(), "tile file points outside the production folder (refused)");
-      objs.emplace_back(lod_level(f.path().stem().string()), f.path().string());
+      objs.emplace_back(lod_level(f.path().stem().string(), f.path().string()), f.path().string());
     }
     if (objs.empty()) continue;
     int finest = -1;
@@ -96,6 +102,33 @@ std::vector<TileFiles> discover_tiles(const fs::path& root) {
   return tiles;
 }
 
+// True when <dir>/Data/Tile_*/ holds at least one .obj file.
+bool has_obj_tiles(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& t : fs::directory_iterator(dir / "Data", ec)) {
+    if (t.path().filename().string().rfind("Tile_", 0) != 0 || !t.is_directory(ec)) continue;
+    for (const auto& f : fs::directory_iterator(t.path(), ec))
+      if (f.path().extension() == ".obj") return true;
+  }
+  return false;
+}
+
+// True when `dir` or dir/Scene holds a *.3mx file.
+bool has_3mx_layer(const fs::path& dir) {
+  std::error_code ec;
+  for (const fs::path& d : {dir, dir / "Scene"})
+    for (const auto& f : fs::directory_iterator(d, ec)) {
+      std::string ext = f.path().extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+      if (ext == ".3mx") return true;
+    }
+  return false;
+}
+
+}  // namespace
+
+namespace detail {
+
 void check_aoi(const std::array<double, 4>& a) {
   for (double v : a)
     if (!std::isfinite(v)) throw UsageError("--aoi: values must be finite numbers");
@@ -108,7 +141,7 @@ void check_aoi(const std::array<double, 4>& a) {
   throw UsageError(s.str());
 }
 
-}  // namespace
+}  // namespace detail
 
 Ingested read_production(const std::string& path, const IngestParams& params) {
   fs::path p(path);
@@ -118,7 +151,7 @@ Ingested read_production(const std::string& path, const IngestParams& params) {
   root = fs::absolute(root).lexically_normal();
   fs::path meta = root / "metadata.xml";
   if (!fs::is_regular_file(meta, ec)) throw InputError(meta.string(), "missing metadata.xml (not an OBJ production)");
-  if (params.aoi) check_aoi(*params.aoi);
+  if (params.aoi) detail::check_aoi(*params.aoi);
 
   Ingested out;
   out.kind = "production";
@@ -163,7 +196,7 @@ Ingested read_production(const std::string& path, const IngestParams& params) {
     out.warnings.insert(out.warnings.end(), warns[i].begin(), warns[i].end());
   }
   out.tiles = int(tiles.size());
-  if (params.aoi && out.soup.triangles.empty()) throw_empty_aoi(*params.aoi, path);
+  if (params.aoi && out.soup.triangles.empty()) detail::throw_empty_aoi(*params.aoi, path);
   if (out.soup.triangles.empty()) throw InputError(path, "production contains no faces");
   return out;
 }
@@ -172,10 +205,18 @@ Ingested read_input(const std::string& path, const IngestParams& params) {
   fs::path p(path);
   std::error_code ec;
   if (!fs::exists(p, ec)) throw InputError(path, "no such file or directory");
-  if (fs::is_directory(p, ec) || p.filename() == "metadata.xml") return read_production(path, params);
-  if (params.aoi) check_aoi(*params.aoi);
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  if (ext == ".3mx") return read_3mx(path, params);
+  if (fs::is_directory(p, ec) || p.filename() == "metadata.xml") {
+    // A folder without OBJ tiles but with a .3mx layer (ContextCapture's 3MX Scene/ folder also
+    // holds a metadata.xml) is a 3MX export.
+    fs::path dir = fs::is_directory(p, ec) ? p : p.parent_path();
+    if (dir.empty()) dir = ".";
+    if (!has_obj_tiles(dir) && has_3mx_layer(dir)) return read_3mx(dir.string(), params);
+    return read_production(path, params);
+  }
+  if (params.aoi) detail::check_aoi(*params.aoi);
   Ingested out;
   if (ext == ".obj") {
     ObjParseOptions opt;
@@ -189,12 +230,12 @@ Ingested read_input(const std::string& path, const IngestParams& params) {
     out.soup = read_gltf(path, &out.warnings);
     out.kind = "gltf";
   } else {
-    throw InputError(path, "unsupported input (expected a production folder, metadata.xml, .obj, .ply, .glb or .gltf)");
+    throw InputError(path, "unsupported input (expected a production folder, metadata.xml, .3mx, .obj, .ply, .glb or .gltf)");
   }
   if (params.aoi) {
     const auto& a = *params.aoi;
     out.faces_cropped = crop_xy(out.soup, a[0], a[1], a[2], a[3]);
-    if (out.soup.triangles.empty()) throw_empty_aoi(a, path);
+    if (out.soup.triangles.empty()) detail::throw_empty_aoi(a, path);
   }
   if (out.soup.triangles.empty()) throw InputError(path, "mesh contains no faces");
   return out;

@@ -9,10 +9,12 @@ CC=clang CXX=clang++ cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Rele
 cmake --build "$BUILD_DIR" -j"$(nproc)"
 mkdir -p fuzz/corpus-run
 status=0
-for name in obj mtl ply metadata gltf; do
+for name in obj mtl ply metadata gltf 3mxb; do
   work="fuzz/corpus-run/$name"
   mkdir -p "$work" "fuzz/corpus/$name"
   log="$BUILD_DIR/fuzz_$name.log"
+  supp="fuzz/$name.lsan.supp"  # leaks inside system libraries the target calls
+  if [ -f "$supp" ]; then export LSAN_OPTIONS="suppressions=$PWD/$supp"; else unset LSAN_OPTIONS; fi
   if "$BUILD_DIR/fuzz/fuzz_$name" -max_total_time="$SECONDS_EACH" -max_len=65536 -rss_limit_mb=2048 \
        -timeout=10 -artifact_prefix="$BUILD_DIR/crash_${name}_" "$work" "fuzz/corpus/$name" >"$log" 2>&1; then
     echo "fuzz_$name: $(grep -Eo '#[0-9]+' "$log" | tail -1 | tr -d '#') runs, no crash"

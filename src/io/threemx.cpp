@@ -306,7 +306,7 @@ NodeFile parse_3mxb(std::string_view bytes, const std::string& file) {
 }
 
 TriangleSoup read_leaves(const NodeFile& nf, std::string_view bytes, const std::string& file,
-                         std::vector<std::string>* warnings, int* leaves) {
+                         std::vector<std::string>* warnings, int* leaves, const std::string& name_prefix) {
   auto warn = [&](const std::string& w) {
     if (warnings) warnings->push_back(file + ": " + w);
   };
@@ -348,7 +348,7 @@ TriangleSoup read_leaves(const NodeFile& nf, std::string_view bytes, const std::
             warn("texture '" + tex.id + "' is neither JPEG nor PNG; " + what + " untextured");
           } else {
             Material material;
-            material.name = fs::path(file).filename().string() + "#" + tex.id;
+            material.name = (name_prefix.empty() ? fs::path(file).stem().string() : name_prefix) + "_" + tex.id;
             material.texture_path = file + "#" + tex.id;
             material.texture_data = std::make_shared<const std::string>(data);
             mat = int32_t(soup.materials.size());
@@ -519,7 +519,11 @@ Ingested read_3mx(const std::string& path, const IngestParams& params) {
       const threemx::NodeFile nf = threemx::parse_3mxb(bytes, file);
       Part part;
       part.key = file;
-      part.soup = threemx::read_leaves(nf, bytes, file, &part.warnings, &part.leaves);
+      // Materials are named after the node file's path in the export ("Data_Tile_3_..._texture0"):
+      // unique, and usable as a file name by writers.
+      std::string prefix = v.file.lexically_relative(export_root).replace_extension().generic_string();
+      std::replace(prefix.begin(), prefix.end(), '/', '_');
+      part.soup = threemx::read_leaves(nf, bytes, file, &part.warnings, &part.leaves, prefix);
       if (params.aoi) {
         const auto& a = *params.aoi;
         part.cropped = crop_xy(part.soup, a[0], a[1], a[2], a[3]);

@@ -57,9 +57,12 @@ CtmMesh decode_ctm(std::string_view bytes, const std::string& file, const std::s
 
 /// The geometry of the leaf nodes of one parsed node file: one part per geometry buffer,
 /// positions as stored (the layer's local frame), UVs per corner, embedded textures attached as
-/// Material::texture_data (named "<file>#<texture id>", not decoded). `leaves` receives the
-/// number of leaf nodes (empty ones included). Unsupported resource kinds are warnings.
+/// Material::texture_data (not decoded; texture_path "<file>#<texture id>" names it in messages,
+/// the material is "<name_prefix>_<texture id>", so give each file a distinct prefix; empty: the
+/// file's stem). `leaves` receives the number of leaf nodes (empty ones included). Unsupported
+/// resource kinds are warnings.
 TriangleSoup read_leaves(const NodeFile& nf, std::string_view bytes, const std::string& file,
-                         std::vector<std::string>* warnings, int* leaves = nullptr);
+                         std::vector<std::string>* warnings, int* leaves = nullptr,
+                         const std::string& name_prefix = "");
 
 }  // namespace owt::threemx

@@ -500,7 +500,8 @@ Ingested read_3mx(const std::string& path, const IngestParams& params) {
     try {
       std::error_code sec;
       fs::file_status st = fs::status(v.file, sec);
-      if (sec && sec != std::errc::no_such_file_or_directory) throw InputError(file, "cannot open: " + sec.message());
+      const bool missing = sec == std::errc::no_such_file_or_directory || sec == std::errc::not_a_directory;
+      if (sec && !missing) throw InputError(file, "cannot open: " + sec.message());
       if (sec || !fs::exists(st)) {
         std::lock_guard<std::mutex> lock(mutex);
         absent.push_back(v.referrer + " names " + file + ", which is absent; skipped");

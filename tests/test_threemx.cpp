@@ -292,6 +292,30 @@ TEST(ThreeMx, DispatchAndThreadsAndAoi) {
   EXPECT_THROW(owt::read_input(d.file("Scene"), crop), owt::UsageError);
 }
 
+// MG2 quantises: positions to its vertex precision (2^-10 by default), UVs to 2^-12.
+TEST(ThreeMx, DecodesMg2WithinItsPrecision) {
+  Synthetic s;
+  const std::string g = make_ctm(s.xyz2, s.idx2, s.uv2, CTM_METHOD_MG2);
+  ASSERT_EQ(g.substr(8, 3), "MG2");
+  owt::threemx::CtmMesh m = owt::threemx::decode_ctm(g, "x.3mxb", "geometry");
+  ASSERT_EQ(m.positions.size(), s.xyz2.size());
+  ASSERT_EQ(m.indices.size(), s.idx2.size());
+  ASSERT_EQ(m.uvs.size(), s.uv2.size());
+  // MG2 may reorder vertices: match every decoded vertex to its nearest original.
+  for (std::size_t v = 0; v < m.positions.size() / 3; ++v) {
+    double best = 1e9;
+    std::size_t w = 0;
+    for (std::size_t o = 0; o < s.xyz2.size() / 3; ++o) {
+      double d = 0;
+      for (int k = 0; k < 3; ++k) d = std::max(d, double(std::abs(m.positions[3 * v + k] - s.xyz2[3 * o + k])));
+      if (d < best) best = d, w = o;
+    }
+    EXPECT_LE(best, 1.0 / 1024) << v;
+    EXPECT_NEAR(m.uvs[2 * v], s.uv2[2 * w], 1.0 / 4096);
+    EXPECT_NEAR(m.uvs[2 * v + 1], s.uv2[2 * w + 1], 1.0 / 4096);
+  }
+}
+
 TEST(ThreeMx, BadContainersAreOneLineErrorsNamingTheFile) {
   Synthetic s;
   const std::string g = make_ctm(s.xyz1, s.idx1, {}, CTM_METHOD_RAW);

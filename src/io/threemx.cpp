@@ -108,6 +108,9 @@ CTMuint CTMCALL mem_read(void* buf, CTMuint count, void* user) {
 
 struct CtmContext {
   CTMcontext c = ctmNewContext(CTM_IMPORT);
+  CtmContext() = default;
+  CtmContext(const CtmContext&) = delete;
+  CtmContext& operator=(const CtmContext&) = delete;
   ~CtmContext() {
     if (c) ctmFreeContext(c);
   }

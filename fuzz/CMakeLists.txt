@@ -4,9 +4,9 @@ set(OWT_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-rec
 add_library(owt_parsers STATIC ${OWT_FUZZ_LIB_SOURCES})
 target_include_directories(owt_parsers PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src /usr/include/stb)
 target_compile_options(owt_parsers PRIVATE ${OWT_FUZZ_FLAGS})
-target_link_libraries(owt_parsers PUBLIC TBB::tbb Threads::Threads ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF
+target_link_libraries(owt_parsers PUBLIC TBB::tbb Threads::Threads ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF draco::draco
   nlohmann_json::nlohmann_json pugixml::pugixml PkgConfig::OIIO)
-foreach(name obj mtl ply metadata gltf)
+foreach(name obj mtl ply metadata gltf b3dm)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_compile_options(fuzz_${name} PRIVATE ${OWT_FUZZ_FLAGS})
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -18,8 +18,13 @@ indices as stored (no welding):
 Faces with a repeated vertex index contribute no edges (as in owt::inspect). A production's
 tiles are concatenated in sorted tile-folder order, the finest level of detail of each tile.
 
-usage: independent_info.py <production folder | metadata.xml | file.obj | file.ply>
+Mode 3dtiles: a Cesium 3D Tiles tileset (its .json, or a folder holding tileset.json or another
+tileset .json): the leaves' b3dm (glTF 1.0 or 2.0) / glb contents, parsed here, in the local ENU
+frame owtbuild uses (docs/formats.md); also prints "leaves" and the frame's "lat", "lon", "height".
+
+usage: independent_info.py [3dtiles] <production folder | metadata.xml | file.obj | file.ply | tileset>
 """
+import glob
 import json
 import os
 import re
@@ -162,6 +167,224 @@ def read_any(path):
     raise SystemExit(f"{path}: unsupported input (expected production folder, .obj or .ply)")
 
 
+# ---------------------------------------------------------------- Cesium 3D Tiles
+# Own parsing of tileset JSON, the b3dm header and embedded glTF 1.0 (KHR_binary_glTF) or
+# glTF 2.0 (GLB), without Draco or quantization. Leaves by refinement: REPLACE reads a tile's
+# content only when none of its children has geometry on disk; ADD reads every content.
+# Coordinates: glTF node matrices (Y up), then (x, y, z) -> (x, -z, y), plus CESIUM_RTC /
+# RTC_CENTER, then the tile transforms, giving ECEF; then ENU at the centre of the root tile's
+# bounding volume (the rule of docs/formats.md), origin height carried.
+GL_SIZES = {5120: ("b", 1), 5121: ("B", 1), 5122: ("h", 2), 5123: ("H", 2), 5125: ("I", 4), 5126: ("f", 4)}
+NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+
+
+def mat_of(values):
+    """Column-major 16 numbers -> 4x4 numpy matrix."""
+    return np.array(values, dtype=np.float64).reshape(4, 4).T
+
+
+def node_matrix(node):
+    if "matrix" in node:
+        return mat_of(node["matrix"])
+    t = np.eye(4)
+    r = np.eye(4)
+    s = np.eye(4)
+    if "translation" in node:
+        t[:3, 3] = node["translation"]
+    if "rotation" in node:
+        x, y, z, w = node["rotation"]
+        r[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    if "scale" in node:
+        s[0, 0], s[1, 1], s[2, 2] = node["scale"]
+    return t @ r @ s
+
+
+def gltf_meshes(doc, binary, version):
+    """Yields (positions in glTF scene space (float64 Nx3), triangles Mx3) of every triangle primitive."""
+    def get(table, key):
+        return doc[table][key]
+
+    def accessor(key):
+        a = get("accessors", key)
+        bv = get("bufferViews", a["bufferView"])
+        fmt, size = GL_SIZES[a["componentType"]]
+        n = NCOMP[a["type"]]
+        stride = bv.get("byteStride", 0) or a.get("byteStride", 0) or size * n
+        start = bv.get("byteOffset", 0) + a.get("byteOffset", 0)
+        arr = np.zeros((a["count"], n), dtype=np.float64)
+        for i in range(a["count"]):
+            arr[i] = struct.unpack_from("<" + str(n) + fmt, binary, start + i * stride)
+        return arr
+
+    def walk(key, parent):
+        node = get("nodes", key)
+        m = parent @ node_matrix(node)
+        mesh_keys = node.get("meshes", []) if version == 1 else ([node["mesh"]] if "mesh" in node else [])
+        for mk in mesh_keys:
+            for prim in get("meshes", mk)["primitives"]:
+                if prim.get("mode", 4) != 4:
+                    continue
+                p = accessor(prim["attributes"]["POSITION"])
+                p = (np.c_[p, np.ones(len(p))] @ m.T)[:, :3]
+                if "indices" in prim:
+                    t = accessor(prim["indices"]).astype(np.int64).reshape(-1, 3)
+                else:
+                    t = np.arange(len(p) // 3 * 3, dtype=np.int64).reshape(-1, 3)
+                if np.linalg.det(m[:3, :3]) < 0:
+                    t = t[:, [0, 2, 1]]
+                yield p, t
+        for c in node.get("children", []):
+            yield from walk(c, m)
+
+    scenes = doc.get("scenes", {})
+    scene = doc.get("scene", 0 if version == 2 else next(iter(scenes), None))
+    for root in scenes[scene]["nodes"]:
+        yield from walk(root, np.eye(4))
+
+
+def parse_glb(blob):
+    """(gltf JSON, binary body, version) of a GLB v1 (KHR_binary_glTF) or v2."""
+    magic, version, length = struct.unpack_from("<4sII", blob, 0)
+    assert magic == b"glTF", "not a GLB"
+    if version == 1:
+        content_length, content_format = struct.unpack_from("<II", blob, 12)
+        doc = json.loads(blob[20:20 + content_length])
+        return doc, blob[20 + content_length:length], 1
+    json_len, _ = struct.unpack_from("<II", blob, 12)
+    doc = json.loads(blob[20:20 + json_len])
+    at = 20 + json_len
+    binary = b""
+    if at + 8 <= length:
+        bin_len, _ = struct.unpack_from("<II", blob, at)
+        binary = blob[at + 8:at + 8 + bin_len]
+    return doc, binary, 2
+
+
+def read_content(path):
+    """(list of (positions, triangles) in the tile's Z-up frame, RTC centre or None)."""
+    blob = open(path, "rb").read()
+    rtc = None
+    if blob[:4] == b"b3dm":
+        _, _, _, ftj, ftb, btj, btb = struct.unpack_from("<4s6I", blob, 0)
+        if ftj:
+            ft = json.loads(blob[28:28 + ftj])
+            if "RTC_CENTER" in ft:
+                rtc = np.array(ft["RTC_CENTER"], dtype=np.float64)
+        blob = blob[28 + ftj + ftb + btj + btb:]
+    doc, binary, version = parse_glb(blob)
+    ext = doc.get("extensions", {}).get("CESIUM_RTC")
+    if ext is not None:
+        rtc = np.array(ext["center"], dtype=np.float64)
+    parts = []
+    for p, t in gltf_meshes(doc, binary, version):
+        zup = np.stack([p[:, 0], -p[:, 2], p[:, 1]], axis=1)
+        parts.append((zup, t))
+    return parts, rtc
+
+
+def tileset_leaves(path, transform, refine, stack):
+    """Yields (content file, 4x4 transform) of the leaves of a tileset file."""
+    doc = json.load(open(path))
+    base = os.path.dirname(path)
+
+    def visit(tile, parent, refine):
+        m = parent @ mat_of(tile["transform"]) if "transform" in tile else parent
+        refine = tile.get("refine", refine)
+        own = []
+        contents = tile.get("contents", [tile["content"]] if "content" in tile else [])
+        for c in contents:
+            uri = c.get("uri", c.get("url"))
+            f = os.path.normpath(os.path.join(base, uri))
+            if not os.path.isfile(f):
+                continue
+            if f.endswith(".json"):
+                own.extend(tileset_leaves(f, m, refine, stack + [f]))
+            else:
+                own.append((f, m))
+        below = []
+        for ch in tile.get("children", []):
+            below.extend(visit(ch, m, refine))
+        if refine == "ADD":
+            return own + below
+        return below if below else own
+
+    return visit(doc["root"], transform, refine)
+
+
+def root_centre(path):
+    """ECEF centre of the root tile's bounding volume (box / sphere / region), or None."""
+    root = json.load(open(path))["root"]
+    m = mat_of(root["transform"]) if "transform" in root else np.eye(4)
+    bv = root.get("boundingVolume", {})
+    if "box" in bv or "sphere" in bv:
+        c = np.array((bv.get("box") or bv.get("sphere"))[:3], dtype=np.float64)
+        return (m @ np.r_[c, 1])[:3]
+    if "region" in bv:
+        w, s, e, n, h0, h1 = bv["region"]
+        if e < w:
+            e += 2 * np.pi
+        lon = np.degrees(np.remainder((w + e) / 2 + np.pi, 2 * np.pi) - np.pi)
+        return geodetic_to_ecef(np.degrees((s + n) / 2), lon, (h0 + h1) / 2)
+    return None
+
+
+def read_3dtiles(path):
+    if os.path.isdir(path):
+        cands = [os.path.join(path, "tileset.json")] + sorted(glob.glob(os.path.join(path, "*.json")))
+        path = next(c for c in cands if os.path.isfile(c) and "root" in json.load(open(c)))
+    leaves = tileset_leaves(os.path.abspath(path), np.eye(4), "REPLACE", [])
+    ecef_parts, tris = [], []
+    for f, m in leaves:
+        parts, rtc = read_content(f)
+        for p, t in parts:
+            q = p + (rtc if rtc is not None else 0)
+            q = (np.c_[q, np.ones(len(q))] @ m.T)[:, :3]
+            ecef_parts.append(q)
+            tris.append(t)
+    centre = root_centre(path)
+    if centre is None:
+        allp = np.concatenate(ecef_parts)
+        centre = (allp.min(axis=0) + allp.max(axis=0)) / 2
+    lat, lon, h = ecef_to_geodetic(centre)
+    sl, cl, so, co = np.sin(np.radians(lat)), np.cos(np.radians(lat)), np.sin(np.radians(lon)), np.cos(np.radians(lon))
+    rot = np.array([[-so, co, 0], [-sl * co, -sl * so, cl], [cl * co, cl * so, sl]])
+    origin = geodetic_to_ecef(lat, lon, h)
+    pos, tri, off = [], [], 0
+    for q, t in zip(ecef_parts, tris):
+        pos.append((q - origin) @ rot.T)
+        tri.append(t + off)
+        off += len(q)
+    return np.concatenate(pos), np.concatenate(tri), (lat, lon, h), len(leaves)
+
+
+WGS84_A, WGS84_F = 6378137.0, 1 / 298.257223563
+
+
+def geodetic_to_ecef(lat, lon, h):
+    e2 = WGS84_F * (2 - WGS84_F)
+    la, lo = np.radians(lat), np.radians(lon)
+    n = WGS84_A / np.sqrt(1 - e2 * np.sin(la) ** 2)
+    return np.array([(n + h) * np.cos(la) * np.cos(lo), (n + h) * np.cos(la) * np.sin(lo), (n * (1 - e2) + h) * np.sin(la)])
+
+
+def ecef_to_geodetic(p):
+    """Iterative (Bowring-style fixed point) inverse; converges to well below a millimetre."""
+    e2 = WGS84_F * (2 - WGS84_F)
+    x, y, z = p
+    lon = np.arctan2(y, x)
+    r = np.hypot(x, y)
+    lat = np.arctan2(z, r * (1 - e2))
+    for _ in range(20):
+        n = WGS84_A / np.sqrt(1 - e2 * np.sin(lat) ** 2)
+        h = r / np.cos(lat) - n
+        lat = np.arctan2(z, r * (1 - e2 * n / (n + h)))
+    n = WGS84_A / np.sqrt(1 - e2 * np.sin(lat) ** 2)
+    h = r / np.cos(lat) - n
+    return np.degrees(lat), np.degrees(lon), h
+
+
 # ---------------------------------------------------------------- counts
 def exactly_collinear(a, b, c):
     a = [Fraction(float(v)) for v in a]
@@ -238,14 +461,25 @@ def count(pos, tri):
 
 
 def main():
-    if len(sys.argv) != 2:
+    args = sys.argv[1:]
+    tiles = bool(args) and args[0] == "3dtiles"
+    if tiles:
+        args = args[1:]
+    if len(args) != 1:
         print(__doc__.strip().splitlines()[-1], file=sys.stderr)
         return 2
-    pos, tri = read_any(sys.argv[1])
+    extra = {}
+    if tiles or args[0].lower().endswith(".json"):
+        pos, tri, (lat, lon, h), leaves = read_3dtiles(args[0])
+        extra = {"leaves": leaves, "lat": lat, "lon": lon, "height": h}
+    else:
+        pos, tri = read_any(args[0])
     if len(tri) and (tri.min() < 0 or tri.max() >= len(pos)):
-        print(f"{sys.argv[1]}: vertex index out of range", file=sys.stderr)
+        print(f"{args[0]}: vertex index out of range", file=sys.stderr)
         return 1
-    print(json.dumps(count(pos, tri), indent=1, sort_keys=True))
+    out = count(pos, tri)
+    out.update(extra)
+    print(json.dumps(out, indent=1, sort_keys=True))
     return 0
 
 

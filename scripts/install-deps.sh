@@ -5,7 +5,7 @@ PKGS=(build-essential cmake ninja-build ccache pkg-config
   libopenvdb-dev libboost-iostreams-dev libboost-system-dev libtbb-dev
   libopenmesh-dev libcgal-dev libeigen3-dev libboost-graph-dev
   libembree-dev libopenimageio-dev openimageio-tools
-  libgeographiclib-dev libtinygltf-dev nlohmann-json3-dev libstb-dev libpugixml-dev
+  libgeographiclib-dev libtinygltf-dev libdraco-dev nlohmann-json3-dev libstb-dev libpugixml-dev
   libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy)
 if [ "${OWT_WITH_FUZZ:-0}" = 1 ]; then PKGS+=(clang libclang-rt-14-dev); fi

@@ -17,7 +17,7 @@ target_compile_options(owt PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_compile_definitions(owt PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK)
 target_link_libraries(owt
   PUBLIC TBB::tbb Threads::Threads OpenMeshCore
-  PRIVATE OpenVDB::openvdb CGAL::CGAL Eigen3::Eigen embree ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF
+  PRIVATE OpenVDB::openvdb CGAL::CGAL Eigen3::Eigen embree ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF draco::draco
           nlohmann_json::nlohmann_json pugixml::pugixml PkgConfig::OIIO)
 # CGAL's target adds -frounding-math (which keeps GCC from if-converting float min/max) to every
 # source; the remesh distance kernels do not use CGAL and need those loops vectorized.

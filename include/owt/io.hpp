@@ -29,8 +29,8 @@ struct IngestParams {
 struct Ingested {
   TriangleSoup soup;
   Georef georef;                      ///< from metadata.xml; unknown for a plain mesh file
-  std::string kind;                   ///< "production", "obj", "ply", "gltf"
-  int tiles = 0;                      ///< tiles read (production only)
+  std::string kind;                   ///< "production", "obj", "ply", "gltf", "3dtiles"
+  int tiles = 0;                      ///< tiles read (production; 3dtiles: leaf contents)
   std::size_t faces_cropped = 0;      ///< faces removed by the AOI
   std::vector<std::string> warnings;  ///< one line each, naming the file
 };
@@ -87,6 +87,21 @@ PlyMesh parse_ply(std::string_view bytes, const std::string& file, const std::st
 /// transforms, TEXCOORD_0, baseColorTexture as material texture (embedded images stay in memory
 /// in Material::texture_data; texture_path is then "<file>#image<i>" for messages).
 TriangleSoup read_gltf(const std::string& path, std::vector<std::string>* warnings);
+/// read_gltf on bytes in memory: `path` names them in messages, external buffers and images are
+/// resolved in (and must lie inside) `dir`. Also decodes KHR_draco_mesh_compression.
+TriangleSoup parse_gltf(std::string_view bytes, const std::string& path, const std::string& dir,
+                        std::vector<std::string>* warnings);
+
+/// Reads a Cesium 3D Tiles export (a tileset JSON, or a folder whose root holds one; see
+/// find_tileset_json): follows external tilesets, reads the finest level (REPLACE: tiles without
+/// present children; ADD: every content), maps ECEF to a local ENU frame at the centre of the
+/// root bounding volume (Georef "ENU:lat,lon", origin (0, 0, height)). Contents are parsed in
+/// parallel; absent or escaping content paths are skipped with one warning each. See
+/// docs/formats.md.
+Ingested read_3dtiles(const std::string& path, const IngestParams& params = {});
+/// The root tileset of folder `dir`: tileset.json, or else the first (by name) top-level .json
+/// file that is a tileset (a JSON object with "asset" and "root"); empty when there is none.
+std::string find_tileset_json(const std::string& dir);
 
 /// Writes binary little-endian PLY: double x,y,z; `list uchar int vertex_indices`; then one
 /// `property int <name>` per face property (each vector must have num_faces entries);

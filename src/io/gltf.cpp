@@ -22,6 +22,8 @@
 #pragma GCC diagnostic pop
 #endif
 
+#include "io/draco.hpp"
+
 #include <owt/error.hpp>
 #include <owt/image.hpp>
 #include <owt/io.hpp>
@@ -135,7 +137,8 @@ class GltfReader {
 
   TriangleSoup run() {
     for (const std::string& ext : m_.extensionsRequired)
-      if (ext != "KHR_mesh_quantization" && ext != "KHR_materials_unlit")
+      if (ext != "KHR_mesh_quantization" && ext != "KHR_materials_unlit" && ext != "KHR_draco_mesh_compression" &&
+          ext != "CESIUM_RTC")  // CESIUM_RTC: the 3D Tiles reader applies the centre; plain files stay relative to it
         fail("requires the unsupported extension " + ext);
     std::vector<int> roots;
     if (!m_.scenes.empty()) {
@@ -341,6 +344,55 @@ class GltfReader {
     mat.texture_path = path;
   }
 
+  /// Decodes a KHR_draco_mesh_compression primitive; false when the primitive has none.
+  /// `ids` receives the glTF attribute name -> Draco unique id of POSITION and TEXCOORD_n.
+  bool decode_draco(const tinygltf::Primitive& prim, const std::string& what, DracoPrimitive& out,
+                    std::map<std::string, int>& ids) const {
+    auto it = prim.extensions.find("KHR_draco_mesh_compression");
+    if (it == prim.extensions.end()) return false;
+    const tinygltf::Value& ext = it->second;
+    const std::string where = what + " KHR_draco_mesh_compression";
+    if (!ext.IsObject() || !ext.Get("bufferView").IsInt() || !ext.Get("attributes").IsObject())
+      fail(where + ": needs an integer bufferView and an attributes object");
+    const tinygltf::Value& attrs = ext.Get("attributes");
+    std::vector<int> wanted;
+    for (const std::string& key : attrs.Keys()) {
+      if (!attrs.Get(key).IsInt()) fail(where + ": attribute " + key + " is not an integer id");
+      if (key == "POSITION" || key.rfind("TEXCOORD_", 0) == 0) {
+        ids[key] = attrs.Get(key).GetNumberAsInt();
+        wanted.push_back(ids[key]);
+      }
+    }
+    if (!ids.count("POSITION")) fail(where + ": no POSITION attribute");
+    const int bvi = ext.Get("bufferView").GetNumberAsInt();
+    if (bvi < 0 || static_cast<std::size_t>(bvi) >= m_.bufferViews.size()) fail(where + ": bufferView out of range");
+    const tinygltf::BufferView& bv = m_.bufferViews[bvi];
+    if (bv.buffer < 0 || static_cast<std::size_t>(bv.buffer) >= m_.buffers.size()) fail(where + ": buffer out of range");
+    const auto& data = m_.buffers[bv.buffer].data;
+    if (bv.byteOffset > data.size() || bv.byteLength > data.size() - bv.byteOffset) fail(where + ": bufferView exceeds its buffer");
+    out = decode_draco_mesh(data.data() + bv.byteOffset, bv.byteLength, wanted, budget_, file_, where);
+    return true;
+  }
+
+  /// A view of a decoded Draco attribute; the glTF accessor only contributes its type.
+  View draco_view(const DracoPrimitive& d, int id, int acc_index, std::initializer_list<int> types,
+                  const std::string& what) const {
+    if (acc_index < 0 || static_cast<std::size_t>(acc_index) >= m_.accessors.size())
+      fail(what + ": accessor " + std::to_string(acc_index) + " out of range");
+    const tinygltf::Accessor& a = m_.accessors[acc_index];
+    bool type_ok = false;
+    for (int t : types) type_ok = type_ok || a.type == t;
+    if (!type_ok) fail(what + ": unexpected accessor type " + std::to_string(a.type));
+    View v;
+    v.ncomp = a.type == TINYGLTF_TYPE_VEC2 ? 2 : 3;
+    if (d.components.at(id) < v.ncomp) fail(what + ": Draco attribute has fewer components than the accessor");
+    v.ctype = kFloat;
+    v.count = d.num_points;
+    v.stride = 4 * static_cast<std::size_t>(d.components.at(id));
+    if (v.count > 0) v.base = reinterpret_cast<const uint8_t*>(d.values.at(id).data());
+    return v;
+  }
+
   void add_mesh(int mesh_index, const Mat4& world) {
     if (static_cast<std::size_t>(mesh_index) >= m_.meshes.size()) fail("mesh index " + std::to_string(mesh_index) + " out of range");
     const tinygltf::Mesh& mesh = m_.meshes[mesh_index];
@@ -355,7 +407,15 @@ class GltfReader {
       }
       auto pos_it = prim.attributes.find("POSITION");
       if (pos_it == prim.attributes.end()) fail(what + ": no POSITION attribute");
-      View pos = view(pos_it->second, {TINYGLTF_TYPE_VEC3}, what + " POSITION");
+      DracoPrimitive draco;  // decoded KHR_draco_mesh_compression data the views below may point into
+      std::map<std::string, int> draco_ids;
+      const bool is_draco = decode_draco(prim, what, draco, draco_ids);
+      auto attribute = [&](const std::string& name, int acc, std::initializer_list<int> types) {
+        auto d = draco_ids.find(name);
+        return d != draco_ids.end() ? draco_view(draco, d->second, acc, types, what + " " + name)
+                                    : view(acc, types, what + " " + name);
+      };
+      View pos = attribute("POSITION", pos_it->second, {TINYGLTF_TYPE_VEC3});
       int32_t mat = material(prim.material);
       int tex_coord = 0;
       if (prim.material >= 0) tex_coord = std::max(0, m_.materials[prim.material].pbrMetallicRoughness.baseColorTexture.texCoord);
@@ -364,14 +424,20 @@ class GltfReader {
       auto uv_it = prim.attributes.find("TEXCOORD_" + std::to_string(tex_coord));
       if (uv_it == prim.attributes.end()) uv_it = prim.attributes.find("TEXCOORD_0");
       if (uv_it != prim.attributes.end()) {
-        uv = view(uv_it->second, {TINYGLTF_TYPE_VEC2}, what + " " + uv_it->first);
+        uv = attribute(uv_it->first, uv_it->second, {TINYGLTF_TYPE_VEC2});
         if (uv.count != pos.count) fail(what + ": " + uv_it->first + " count differs from POSITION count");
         has_uv = true;
         any_uv_ = true;
       }
       View idx;
       std::size_t nidx = pos.count;
-      if (prim.indices >= 0) {
+      if (is_draco) {
+        idx.base = reinterpret_cast<const uint8_t*>(draco.indices.data());
+        idx.count = draco.indices.size();
+        idx.ctype = kUInt;
+        idx.stride = 4;
+        nidx = idx.count;
+      } else if (prim.indices >= 0) {
         idx = view(prim.indices, {TINYGLTF_TYPE_SCALAR}, what + " indices");
         if (idx.ctype != kUByte && idx.ctype != kUShort && idx.ctype != kUInt) fail(what + ": indices must be unsigned integers");
         if (idx.base == nullptr && idx.count > 0) fail(what + ": indices accessor without bufferView");
@@ -402,7 +468,7 @@ class GltfReader {
       for (std::size_t t = 0; t < ntri; ++t) {
         uint64_t c[3];
         for (int k = 0; k < 3; ++k) {
-          c[k] = prim.indices >= 0 ? idx.index(3 * t + k) : 3 * t + k;
+          c[k] = (prim.indices >= 0 || is_draco) ? idx.index(3 * t + k) : 3 * t + k;
           if (c[k] >= pos.count)
             fail(what + ": index " + std::to_string(c[k]) + " out of range (" + std::to_string(pos.count) + " vertices)");
         }
@@ -470,7 +536,7 @@ std::string one_line(std::string s) {
   return s.size() > 400 ? s.substr(0, 400) + "..." : s;
 }
 
-uint32_t rd32(const std::string& b, std::size_t at) {
+uint32_t rd32(std::string_view b, std::size_t at) {
   uint32_t v;
   std::memcpy(&v, b.data() + at, 4);
   return v;
@@ -478,7 +544,7 @@ uint32_t rd32(const std::string& b, std::size_t at) {
 
 /// Checks the GLB container before tinygltf sees it (precise messages; tinygltf 2.7 trusts the
 /// BIN chunk header by 8 bytes). Returns the byte length tinygltf may read.
-std::size_t check_glb(const std::string& b, const std::string& file) {
+std::size_t check_glb(std::string_view b, const std::string& file) {
   if (b.size() < 20) throw InputError(file, "truncated GLB: " + std::to_string(b.size()) + " bytes, not even a header");
   if (rd32(b, 4) != 2) throw InputError(file, "GLB version " + std::to_string(rd32(b, 4)) + " is not 2");
   uint64_t length = rd32(b, 8);
@@ -503,9 +569,13 @@ std::size_t check_glb(const std::string& b, const std::string& file) {
 }  // namespace
 
 TriangleSoup read_gltf(const std::string& path, std::vector<std::string>* warnings) {
-  std::string bytes = read_file_bytes(path);
   std::string dir = fs::path(path).parent_path().string();
   if (dir.empty()) dir = ".";
+  return parse_gltf(read_file_bytes(path), path, dir, warnings);
+}
+
+TriangleSoup parse_gltf(std::string_view bytes, const std::string& path, const std::string& dir,
+                        std::vector<std::string>* warnings) {
   FsContext ctx{fs::absolute(dir).lexically_normal().string()};
 
   tinygltf::Model model;

@@ -172,10 +172,14 @@ Ingested read_input(const std::string& path, const IngestParams& params) {
   fs::path p(path);
   std::error_code ec;
   if (!fs::exists(p, ec)) throw InputError(path, "no such file or directory");
-  if (fs::is_directory(p, ec) || p.filename() == "metadata.xml") return read_production(path, params);
-  if (params.aoi) check_aoi(*params.aoi);
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  // A Cesium 3D Tiles tileset, or a folder whose root holds one (ContextCapture's Scene/ has a
+  // metadata.xml without SRS beside Production_1.json).
+  if ((fs::is_directory(p, ec) && !find_tileset_json(path).empty()) || (ext == ".json" && !fs::is_directory(p, ec)))
+    return read_3dtiles(path, params);
+  if (fs::is_directory(p, ec) || p.filename() == "metadata.xml") return read_production(path, params);
+  if (params.aoi) check_aoi(*params.aoi);
   Ingested out;
   if (ext == ".obj") {
     ObjParseOptions opt;
@@ -189,7 +193,7 @@ Ingested read_input(const std::string& path, const IngestParams& params) {
     out.soup = read_gltf(path, &out.warnings);
     out.kind = "gltf";
   } else {
-    throw InputError(path, "unsupported input (expected a production folder, metadata.xml, .obj, .ply, .glb or .gltf)");
+    throw InputError(path, "unsupported input (expected a production folder, metadata.xml, a 3D Tiles tileset .json, .obj, .ply, .glb or .gltf)");
   }
   if (params.aoi) {
     const auto& a = *params.aoi;

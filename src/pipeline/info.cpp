@@ -45,7 +45,7 @@ nlohmann::json info_to_json(const Ingested& in, const MeshDiagnostics& d) {
   j["texture_files"] = tex;
   j["has_uvs"] = in.soup.has_uvs();
   j["materials"] = in.soup.materials.size();
-  if (in.kind == "production") {
+  if (in.kind == "production" || in.kind == "3dtiles") {
     j["srs"] = in.georef.srs;
     j["srs_origin"] = vec_json(in.georef.origin);
     j["tiles"] = in.tiles;
@@ -59,7 +59,7 @@ std::string info_to_text(const Ingested& in, const MeshDiagnostics& d) {
   std::ostringstream s;
   s.precision(10);
   s << "input:                   " << in.kind << "\n";
-  if (in.kind == "production")
+  if (in.kind == "production" || in.kind == "3dtiles")
     s << "srs:                     " << in.georef.srs << " origin " << in.georef.origin.x << ","
       << in.georef.origin.y << "," << in.georef.origin.z << "\n"
       << "tiles:                   " << in.tiles << "\n";

@@ -566,6 +566,26 @@ std::size_t check_glb(std::string_view b, const std::string& file) {
   return static_cast<std::size_t>(length);
 }
 
+/// tinygltf 2.7 refuses an indices accessor without a bufferView, which is how Draco
+/// primitives are written (the indices are in the Draco data). Returns the glTF JSON with
+/// "indices" removed from every KHR_draco_mesh_compression primitive (decode_draco then
+/// supplies them), or an empty string when nothing changes.
+std::string without_draco_indices(std::string_view text) {
+  if (text.find("KHR_draco_mesh_compression") == std::string_view::npos) return {};
+  nlohmann::json doc = nlohmann::json::parse(text.begin(), text.end(), nullptr, false);
+  if (doc.is_discarded() || !doc.is_object() || !doc.contains("meshes") || !doc["meshes"].is_array()) return {};
+  bool changed = false;
+  for (auto& mesh : doc["meshes"])
+    if (mesh.is_object() && mesh.contains("primitives") && mesh["primitives"].is_array())
+      for (auto& prim : mesh["primitives"])
+        if (prim.is_object() && prim.contains("indices") && prim.contains("extensions") && prim["extensions"].is_object() &&
+            prim["extensions"].contains("KHR_draco_mesh_compression")) {
+          prim.erase("indices");
+          changed = true;
+        }
+  return changed ? doc.dump() : std::string();
+}
+
 }  // namespace
 
 TriangleSoup read_gltf(const std::string& path, std::vector<std::string>* warnings) {
@@ -590,9 +610,24 @@ TriangleSoup parse_gltf(std::string_view bytes, const std::string& path, const s
   loader.SetFsCallbacks(cb);
   std::string err, warn;
   bool ok = false;
+  std::string rewritten;  // the input with Draco primitives' indices removed, when it has any
   try {
     if (bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0) {
       std::size_t length = check_glb(bytes, path);
+      const uint32_t json_len = rd32(bytes, 12);
+      std::string js = without_draco_indices(bytes.substr(20, json_len));
+      if (!js.empty()) {
+        while (js.size() % 4) js.push_back(' ');
+        const std::size_t rest = 20 + ((std::size_t(json_len) + 3) & ~std::size_t(3));
+        const std::string_view tail = rest < length ? bytes.substr(rest, length - rest) : std::string_view();
+        const uint32_t total = static_cast<uint32_t>(20 + js.size() + tail.size());
+        const uint32_t header[5] = {0x46546C67u, 2, total, static_cast<uint32_t>(js.size()), 0x4E4F534Au};
+        rewritten.assign(reinterpret_cast<const char*>(header), 20);
+        rewritten += js;
+        rewritten += tail;
+        bytes = rewritten;
+        length = rewritten.size();
+      }
       ok = loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
                                        static_cast<unsigned int>(length), ctx.root);
     } else {
@@ -600,6 +635,8 @@ TriangleSoup parse_gltf(std::string_view bytes, const std::string& path, const s
       if (first == std::string::npos || bytes[first] != '{')
         throw InputError(path, "neither a GLB (no 'glTF' magic) nor glTF JSON");
       if (bytes.size() > std::numeric_limits<unsigned int>::max()) throw InputError(path, "glTF JSON larger than 4 GB");
+      rewritten = without_draco_indices(bytes);
+      if (!rewritten.empty()) bytes = rewritten;
       ok = loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()), ctx.root);
     }
   } catch (const InputError&) {

@@ -208,6 +208,10 @@ Ingested read_input(const std::string& path, const IngestParams& params) {
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   if (ext == ".3mx") return read_3mx(path, params);
+  // A Cesium 3D Tiles tileset, or a folder whose root holds one (ContextCapture's Scene/ has a
+  // metadata.xml without SRS beside Production_1.json).
+  if ((fs::is_directory(p, ec) && !find_tileset_json(path).empty()) || (ext == ".json" && !fs::is_directory(p, ec)))
+    return read_3dtiles(path, params);
   if (fs::is_directory(p, ec) || p.filename() == "metadata.xml") {
     // A folder without OBJ tiles but with a .3mx layer (ContextCapture's 3MX Scene/ folder also
     // holds a metadata.xml) is a 3MX export.
@@ -230,7 +234,7 @@ Ingested read_input(const std::string& path, const IngestParams& params) {
     out.soup = read_gltf(path, &out.warnings);
     out.kind = "gltf";
   } else {
-    throw InputError(path, "unsupported input (expected a production folder, metadata.xml, .3mx, .obj, .ply, .glb or .gltf)");
+    throw InputError(path, "unsupported input (expected a production folder, metadata.xml, .3mx, a 3D Tiles tileset .json, .obj, .ply, .glb or .gltf)");
   }
   if (params.aoi) {
     const auto& a = *params.aoi;

@@ -176,7 +176,7 @@ TEST(Lod, BoxOnFlatGround) {
   auto models = owt::build_models(s.soup, s.seg, {});
   ASSERT_EQ(models.size(), 1u);
   const auto& m = models[0];
-  EXPECT_EQ(m.status, "ok") << m.reason;
+  EXPECT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
   EXPECT_EQ(m.id, 0);
   EXPECT_EQ(m.polygons.size(), 6u);
   EXPECT_EQ(count_type(m, "WallSurface"), 4u);
@@ -206,7 +206,7 @@ TEST(Lod, GableHouse) {
   auto models = owt::build_models(s.soup, s.seg, {});
   ASSERT_EQ(models.size(), 1u);
   const auto& m = models[0];
-  EXPECT_EQ(m.status, "ok") << m.reason;
+  EXPECT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
   EXPECT_EQ(m.polygons.size(), 7u);
   EXPECT_EQ(count_type(m, "WallSurface"), 4u);
   EXPECT_EQ(count_type(m, "RoofSurface"), 2u);
@@ -256,7 +256,7 @@ TEST(Lod, HolesAndCracksAreBridged) {
   auto models = owt::build_models(holed, seg, {});
   ASSERT_EQ(models.size(), 1u);
   const auto& m = models[0];
-  EXPECT_EQ(m.status, "ok") << m.reason;
+  EXPECT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
   EXPECT_EQ(m.polygons.size(), 6u);
   EXPECT_NEAR(m.volume, 480.0, 480.0 * 0.02);
   const auto truth = box_corners(0, 0, 10, 8, 0, 6);
@@ -290,7 +290,7 @@ TEST(Lod, NearlyCoplanarSegmentsAreMerged) {
   ASSERT_TRUE(owt::check_manifold(s.soup).manifold());
   auto models = owt::build_models(s.soup, s.seg, {});
   ASSERT_EQ(models.size(), 1u);
-  EXPECT_EQ(models[0].status, "ok") << models[0].reason;
+  EXPECT_EQ(models[0].status, owt::ModelStatus::ok) << models[0].reason;
   EXPECT_EQ(models[0].polygons.size(), 6u);
   EXPECT_NEAR(models[0].volume, 480.0, 480.0 * 0.02);
   const auto truth = box_corners(0, 0, 10, 8, 0, 6);
@@ -302,7 +302,7 @@ TEST(Lod, NearlyCoplanarSegmentsAreMerged) {
   p.coplanar_angle_deg = 0;
   auto unmerged = owt::build_models(s.soup, s.seg, p);
   ASSERT_EQ(unmerged.size(), 1u);
-  EXPECT_EQ(unmerged[0].polygons.size(), 7u) << unmerged[0].status << " " << unmerged[0].reason;
+  EXPECT_EQ(unmerged[0].polygons.size(), 7u) << owt::to_string(unmerged[0].status) << " " << unmerged[0].reason;
   EXPECT_LT(nearest({5, 2.5 * t, 0}, unmerged[0].solid.positions), 0.01);
 }
 
@@ -315,10 +315,14 @@ TEST(Lod, BrokenSegmentationFallsBackToPrism) {
   std::mt19937 rng(7);
   for (std::size_t f = 0; f < s.soup.num_faces(); ++f)
     if (s.seg.building[f] == 0 && rng() % 3 == 0) s.seg.segment[f] = int(rng() % 5);
-  auto models = owt::build_models(s.soup, s.seg, {});
+  // The prism is what remains when the roof-driven path is off (tests/test_roof_driven.cpp has
+  // this scene with it on).
+  owt::LodParams no_rd;
+  no_rd.roof_driven = false;
+  auto models = owt::build_models(s.soup, s.seg, no_rd);
   ASSERT_EQ(models.size(), 1u);
   const auto& m = models[0];
-  EXPECT_EQ(m.status, "fallback");
+  EXPECT_EQ(m.status, owt::ModelStatus::fallback);
   EXPECT_FALSE(m.reason.empty());
   std::cout << "[lod] broken segmentation: " << m.reason << "\n";
   expect_valid_solid(m);
@@ -330,11 +334,11 @@ TEST(Lod, BrokenSegmentationFallsBackToPrism) {
   EXPECT_EQ(count_type(m, "WallSurface"), 4u);
 
   // Without fallback the same building is reported failed, with its reason.
-  owt::LodParams p;
+  owt::LodParams p = no_rd;
   p.fallback = false;
   auto failed = owt::build_models(s.soup, s.seg, p);
   ASSERT_EQ(failed.size(), 1u);
-  EXPECT_EQ(failed[0].status, "failed");
+  EXPECT_EQ(failed[0].status, owt::ModelStatus::failed);
   EXPECT_EQ(failed[0].reason, m.reason);
   EXPECT_TRUE(failed[0].polygons.empty());
 }
@@ -349,8 +353,8 @@ TEST(Lod, TwoBuildingsAreIndependent) {
   ASSERT_EQ(models.size(), 2u);
   EXPECT_EQ(models[0].id, 0);
   EXPECT_EQ(models[1].id, 1);
-  EXPECT_EQ(models[0].status, "ok") << models[0].reason;
-  EXPECT_EQ(models[1].status, "ok") << models[1].reason;
+  EXPECT_EQ(models[0].status, owt::ModelStatus::ok) << models[0].reason;
+  EXPECT_EQ(models[1].status, owt::ModelStatus::ok) << models[1].reason;
   EXPECT_EQ(models[0].polygons.size(), 6u);
   EXPECT_EQ(models[1].polygons.size(), 7u);
   EXPECT_NEAR(models[0].volume, 480.0, 480 * 0.02);
@@ -362,12 +366,14 @@ TEST(Lod, TwoBuildingsAreIndependent) {
   std::mt19937 rng(3);
   for (std::size_t f = 0; f < s.soup.num_faces(); ++f)
     if (s.seg.building[f] == 1 && rng() % 3 == 0) s.seg.segment[f] = 5 + int(rng() % 6);
-  auto broken = owt::build_models(s.soup, s.seg, {});
+  owt::LodParams no_rd;
+  no_rd.roof_driven = false;
+  auto broken = owt::build_models(s.soup, s.seg, no_rd);
   ASSERT_EQ(broken.size(), 2u);
-  EXPECT_EQ(broken[0].status, "ok");
+  EXPECT_EQ(broken[0].status, owt::ModelStatus::ok);
   EXPECT_EQ(broken[0].polygons.size(), 6u);
   EXPECT_DOUBLE_EQ(broken[0].volume, models[0].volume);
-  EXPECT_EQ(broken[1].status, "fallback");
+  EXPECT_EQ(broken[1].status, owt::ModelStatus::fallback);
   expect_valid_solid(broken[1]);
   // its prism stays inside the second footprint
   for (const Vec3& p : broken[1].solid.positions) {
@@ -492,9 +498,9 @@ static void expect_pipeline_matches_truth(const std::string& dir) {
                               owt::cross(true_solid.positions[t[1]] - o, true_solid.positions[t[2]] - o)) / 6.0;
   }
   for (const auto& m : models) {
-    std::cout << "[lod] building " << m.id << ": " << m.status << " " << m.reason << ", " << m.polygons.size()
+    std::cout << "[lod] building " << m.id << ": " << owt::to_string(m.status) << " " << m.reason << ", " << m.polygons.size()
               << " polygons, volume " << m.volume << " m3 (true " << true_volume << ")\n";
-    ASSERT_NE(m.status, "failed") << m.reason;
+    ASSERT_NE(m.status, owt::ModelStatus::failed) << m.reason;
     expect_valid_solid(m);
   }
   const auto& big = *std::max_element(models.begin(), models.end(),
@@ -502,7 +508,7 @@ static void expect_pipeline_matches_truth(const std::string& dir) {
   const owt::SymmetricDistance d = owt::symmetric_distance(big.solid, true_solid);
   std::cout << "[lod] largest model vs truth: rms " << d.both.rms << " m, p95 " << d.both.p95 << " m, max "
             << d.both.max << " m; volume ratio " << big.volume / true_volume << "\n";
-  EXPECT_EQ(big.status, "ok") << big.reason;
+  EXPECT_EQ(big.status, owt::ModelStatus::ok) << big.reason;
   EXPECT_EQ(big.polygons.size(), truth.buildings[0].faces.size());
   EXPECT_LT(d.both.rms, 0.1);
   EXPECT_NEAR(big.volume / true_volume, 1.0, 0.05);
@@ -561,7 +567,7 @@ static void expect_issue6_targets(const std::string& dir, const std::optional<st
   const std::vector<owt::Image> source_textures = owt::load_textures(source);
   std::vector<int> hits(truth.buildings.size(), 0);
   for (const auto& m : models) {
-    ASSERT_EQ(m.status, "ok") << "building " << m.id << ": " << m.reason;
+    ASSERT_EQ(m.status, owt::ModelStatus::ok) << "building " << m.id << ": " << m.reason;
     expect_valid_solid(m);
     // Its true building: the largest XY overlap of the bounding boxes.
     const owt::Box3 mb = m.solid.bbox();
@@ -697,7 +703,7 @@ TEST(Lod, DISABLED_SurveySynthSeeds) {
               << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s\n";
     if (ply) {
       for (const auto& m : models)
-        std::cout << "[survey] " << root << " building " << m.id << ": " << m.status << " (" << m.reason
+        std::cout << "[survey] " << root << " building " << m.id << ": " << owt::to_string(m.status) << " (" << m.reason
                   << ") polygons " << m.polygons.size() << " volume " << m.volume << "\n";
       continue;
     }
@@ -719,7 +725,7 @@ TEST(Lod, DISABLED_SurveySynthSeeds) {
           kind = jb.value("shape", std::string("?")) + "/" + jb.value("roof_type", std::string("?"));
         }
       }
-      std::cout << "[survey] seed " << seed << " " << kind << " building " << m.id << ": " << m.status << " ("
+      std::cout << "[survey] seed " << seed << " " << kind << " building " << m.id << ": " << owt::to_string(m.status) << " ("
                 << m.reason << ") polygons " << m.polygons.size() << "/" << tf << " rms " << best << " hausdorff "
                 << haus << " volume " << m.volume << "\n";
     }

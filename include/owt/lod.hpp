@@ -54,12 +54,57 @@ struct LodParams {
   bool fallback = true;
   /// Check self-intersections (exact; the most expensive validation step).
   bool check_self_intersections = true;
+
+  // --- roof-driven models (docs/lod.md, "Roof-driven models"), where stitching fails ---
+  bool stitch = true;                 ///< try the cycle stitching first (off: roof-driven only)
+  bool roof_driven = true;            ///< roof-driven reconstruction before any prism
+  double footprint_cell = 0.25;       ///< raster pixel (m) of footprints and surface heights; > 0
+  double footprint_closing = 0.5;     ///< morphological closing radius (m) of the occupancy
+  double outline_tolerance = 0.3;     ///< Douglas–Peucker tolerance (m) of the traced outline
+  double snap_angle_deg = 15;         ///< edges/lines within this of the dominant direction (or its normal) snap to it
+  double parallel_angle_deg = 8;      ///< consecutive outline edges closer than this in direction are parallel (merged or jogged)
+  double min_edge_length = 1.0;       ///< outline edges and jogs shorter than this (m) are dropped
+  double roof_min_plane_area = 1.0;   ///< roof / wall segments smaller than this (m²) give no plane or line
+  double roof_merge_angle_deg = 5;    ///< roof planes closer than this in normal ...
+  double roof_merge_distance = 0.3;   ///< ... and height (m, at the smaller one's centroid) are one plane
+  double intersection_min_angle_deg = 10;  ///< roof planes more parallel than this are never intersected
+  double line_merge_angle_deg = 3;    ///< a partition line this close in direction ...
+  double line_merge_distance = 0.3;   ///< ... and offset (m) to an earlier line or footprint edge is dropped
+  int max_roof_planes = 24;           ///< largest roof planes kept per building
+  int max_lines = 64;                 ///< partition lines kept per building
+  double label_truncation = 2.0;      ///< data term: |plane height - surface height| capped at this (m)
+  double label_smoothness = 0.2;      ///< graph cut: cost per m of boundary between different planes (m²/m)
+  /// Size rule for rooftop tanks and stair heads: a roof part (connected cells of one plane)
+  /// smaller than this (m²) is absorbed into its neighbour with the longest shared boundary;
+  /// larger parts stay as their own blocks with vertical walls.
+  double roof_part_min_area = 2.0;
+  double min_roof_height = 0.5;       ///< a roof plane must be this far (m) above the floor over its cell
+  double bbox_tolerance = 1.0;        ///< every roof-driven corner within the building's box grown by this (m)
+  /// A building with a face within this distance (m, horizontal) of the mesh's outer boundary
+  /// is cut by the edge of the capture: status partial.
+  double partial_margin = 0.5;
 };
+
+/// Status of a building model. Strings only at the file boundary (report.json, CityJSON).
+enum class ModelStatus {
+  ok,        ///< a valid model of the whole building (stitched or roof-driven)
+  partial,   ///< a valid model of what the capture holds: the building is cut by its edge
+  fallback,  ///< a footprint prism: both the stitching and the roof-driven path failed
+  failed,    ///< no geometry
+};
+/// "ok", "partial", "fallback", "failed".
+const char* to_string(ModelStatus s);
+
+/// How the geometry of a model was made.
+enum class ModelMethod { none, stitched, roof_driven, prism };
+/// "none", "stitched", "roof_driven", "prism".
+const char* to_string(ModelMethod m);
 
 struct BuildingModel {
   int id = -1;                 ///< building instance id of the Segmentation
-  std::string status;          ///< "ok", "fallback" or "failed"
-  std::string reason;          ///< why the stitched model was rejected / why nothing was built
+  ModelStatus status = ModelStatus::failed;
+  ModelMethod method = ModelMethod::none;
+  std::string reason;          ///< why the stitched (and roof-driven) model was rejected / why nothing was built
   std::vector<std::vector<Vec3>> polygons;  ///< planar, outward (counter-clockwise seen from outside)
   std::vector<std::string> polygon_types;   ///< "RoofSurface", "WallSurface", "GroundSurface"
   TriangleSoup solid;          ///< triangulated polygons, shared corners (closed 2-manifold)
@@ -71,15 +116,16 @@ struct BuildingModel {
 std::string validate_model(const BuildingModel& model, const LodParams& params = {});
 
 /// One model per building instance of `seg` (id order). A building whose stitched model fails
-/// gets a footprint prism (status "fallback" with the reason) or status "failed"; one failing
-/// building never stops the others. Throws UsageError for bad params or a segmentation whose
+/// gets a roof-driven model; when that fails too, a footprint prism (status fallback with both
+/// reasons) or status failed; buildings cut by the mesh's outer boundary are partial. One
+/// failing building never stops the others. Throws UsageError for bad params or a segmentation whose
 /// per-face arrays do not match the soup.
 std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmentation& seg,
                                         const LodParams& params = {});
 
 /// The footprint prism of a set of points: convex hull of their XY (corners closer than
 /// `simplify` metres to the chord of their neighbours dropped) from z0 to z1 (> z0).
-/// Status "fallback"; empty polygons when the hull is degenerate.
+/// Status fallback, method prism; empty polygons when the hull is degenerate.
 BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double z1, double simplify = 0.2);
 
 /// The texture of a model as the run stage writes it: an atlas of the model's own triangles
@@ -89,7 +135,7 @@ BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double
 TexturedMesh texture_model(const BuildingModel& model, const TriangleSoup& source,
                            const std::vector<Image>& source_textures, const TextureParams& params = {});
 
-/// Writes CityJSON 2.0: one Building per model with polygons (status ok or fallback), geometry
+/// Writes CityJSON 2.0: one Building per model with polygons (status ok, partial or fallback), geometry
 /// LoD 2.2 Solid with semantic surfaces; `transform` scale 0.001 and translate = georef origin +
 /// the minimum corner of all models; metadata.referenceSystem from epsg_code(georef) when the
 /// georef is known. Written atomically.

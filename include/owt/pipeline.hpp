@@ -47,7 +47,7 @@ std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg,
 /// What the low-poly stage produced.
 struct LodStageResult {
   std::vector<BuildingModel> models;
-  std::size_t ok = 0, fallback = 0, failed = 0;
+  std::size_t ok = 0, partial = 0, fallback = 0, failed = 0;
 };
 
 /// Low-poly models as a reported stage ("lod"): stitches every building, validates it (fallback

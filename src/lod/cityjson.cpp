@@ -45,10 +45,10 @@ void write_cityjson(const std::string& path, const std::vector<BuildingModel>& m
   for (const BuildingModel& m : models) {
     nlohmann::json obj;
     obj["type"] = "Building";
-    obj["attributes"] = {{"owt_status", m.status}, {"owt_id", m.id}};
+    obj["attributes"] = {{"owt_status", to_string(m.status)}, {"owt_method", to_string(m.method)}, {"owt_id", m.id}};
     if (!m.reason.empty()) obj["attributes"]["owt_reason"] = m.reason;
     obj["geometry"] = nlohmann::json::array();
-    if ((m.status == "ok" || m.status == "fallback") && !m.polygons.empty()) {
+    if (m.status != ModelStatus::failed && !m.polygons.empty()) {
       nlohmann::json shell = nlohmann::json::array();
       nlohmann::json values = nlohmann::json::array();
       std::map<std::string, int> surface_index;

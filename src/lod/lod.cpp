@@ -9,6 +9,9 @@
 #include <owt/mesh.hpp>
 #include <owt/polygon.hpp>
 
+#include "lod/roof_driven.hpp"
+#include "lod/roof_partition.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -144,9 +147,11 @@ double signed_volume(const TriangleSoup& s) {
   return v / 6.0;
 }
 
+}  // namespace
+
 /// Fills polygons / solid / volume of `m` from corner positions and index polygons; flips the
 /// whole model when it is oriented inward. Returns an error text (empty when triangulated).
-std::string assemble(BuildingModel& m, const std::vector<Vec3>& corners,
+std::string lod_detail::assemble(BuildingModel& m, const std::vector<Vec3>& corners,
                      const std::vector<std::vector<int>>& polys, const std::vector<std::string>& types) {
   m.polygons.clear();
   m.polygon_types.clear();
@@ -187,6 +192,9 @@ std::string assemble(BuildingModel& m, const std::vector<Vec3>& corners,
   return {};
 }
 
+namespace {
+using lod_detail::assemble;
+
 struct UnionFind {
   std::vector<int> p;
   explicit UnionFind(std::size_t n) : p(n) { std::iota(p.begin(), p.end(), 0); }
@@ -194,12 +202,13 @@ struct UnionFind {
   void unite(int a, int b) { a = find(a); b = find(b); if (a != b) p[std::max(a, b)] = std::min(a, b); }
 };
 
-/// The stitched model of one building. Returns an empty reason on success.
-std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, const std::vector<Plane>& planes,
-                            const std::vector<int32_t>& fbuild,
-                            const std::vector<int32_t>& fseg, int b, const std::vector<uint32_t>& faces,
-                            const std::unordered_map<uint64_t, uint32_t>& dmap, const LodParams& prm,
-                            BuildingModel& m, double* ground_z) {
+/// The floor height of building b: the ground_quantile of the heights of its edges against
+/// ground faces (against anything outside the building when none); *seam_median their median.
+/// Returns an error text when the building has no such edge.
+std::string ground_seam(const TriangleSoup& soup, const Segmentation& seg, const std::vector<Plane>& planes,
+                        const std::vector<int32_t>& fbuild, const std::vector<int32_t>& fseg, int b,
+                        const std::vector<uint32_t>& faces, const std::unordered_map<uint64_t, uint32_t>& dmap,
+                        const LodParams& prm, double* ground_z, double* seam_median_out) {
   const auto region = [&](uint32_t f) -> int {
     if (fbuild[f] != b) return kGround;
     const int s = fseg[f];
@@ -231,6 +240,27 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
     const std::size_t k = std::size_t(std::lround(prm.ground_quantile * double(zs.size() - 1)));
     std::nth_element(zs.begin(), zs.begin() + k, zs.end());
     *ground_z = zs[k];
+  }
+  *seam_median_out = seam_median;
+  return {};
+}
+
+/// The stitched model of one building. Returns an empty reason on success.
+std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, const std::vector<Plane>& planes,
+                            const std::vector<int32_t>& fbuild,
+                            const std::vector<int32_t>& fseg, int b, const std::vector<uint32_t>& faces,
+                            const std::unordered_map<uint64_t, uint32_t>& dmap, const LodParams& prm,
+                            BuildingModel& m, double* ground_z) {
+  const auto region = [&](uint32_t f) -> int {
+    if (fbuild[f] != b) return kGround;
+    const int s = fseg[f];
+    return (s >= 0 && std::size_t(s) < planes.size()) ? s : kGround;
+  };
+  const auto& pos = soup.positions;
+  double seam_median = NAN;
+  {
+    std::string err = ground_seam(soup, seg, planes, fbuild, fseg, b, faces, dmap, prm, ground_z, &seam_median);
+    if (!err.empty()) return err;
   }
 
   // Boundary edges per segment (label = neighbour region) and of the outline (label = own
@@ -397,7 +427,8 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
     types.push_back(r == kGround ? "GroundSurface"
                                  : (planes[r].type == PlaneType::wall ? "WallSurface" : "RoofSurface"));
   }
-  m.status = "ok";
+  m.status = ModelStatus::ok;
+  m.method = ModelMethod::stitched;
   return assemble(m, final_pos, merged, types);
 }
 
@@ -428,7 +459,8 @@ std::vector<std::array<double, 2>> convex_hull(std::vector<std::array<double, 2>
 
 BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double z1, double simplify) {
   BuildingModel m;
-  m.status = "fallback";
+  m.status = ModelStatus::fallback;
+  m.method = ModelMethod::prism;
   std::vector<std::array<double, 2>> xy;
   xy.reserve(points.size());
   for (const Vec3& p : points) xy.push_back({p.x, p.y});
@@ -481,6 +513,26 @@ BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double
   return m;
 }
 
+const char* to_string(ModelStatus s) {
+  switch (s) {
+    case ModelStatus::ok: return "ok";
+    case ModelStatus::partial: return "partial";
+    case ModelStatus::fallback: return "fallback";
+    case ModelStatus::failed: return "failed";
+  }
+  return "failed";
+}
+
+const char* to_string(ModelMethod m) {
+  switch (m) {
+    case ModelMethod::none: return "none";
+    case ModelMethod::stitched: return "stitched";
+    case ModelMethod::roof_driven: return "roof_driven";
+    case ModelMethod::prism: return "prism";
+  }
+  return "none";
+}
+
 std::string validate_model(const BuildingModel& m, const LodParams& params) {
   if (m.polygons.empty() || m.solid.triangles.empty()) return "empty model";
   if (m.polygons.size() != m.polygon_types.size()) return "polygon types do not match polygons";
@@ -527,9 +579,13 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
       !(params.planarity_tolerance > 0) || !(params.corner_regularization >= 0) || params.fill_rings < 0 ||
       !(params.fill_max_distance >= 0) || !(params.footprint_simplify >= 0) ||
       !(params.coplanar_angle_deg >= 0) || !(params.coplanar_distance >= 0) ||
-      !(params.ground_quantile >= 0 && params.ground_quantile <= 1) || !(params.vertical_wall_deg >= 0))
+      !(params.ground_quantile >= 0 && params.ground_quantile <= 1) || !(params.vertical_wall_deg >= 0) ||
+      !(params.footprint_cell > 0) || !(params.footprint_closing >= 0) || !(params.outline_tolerance >= 0) ||
+      !(params.min_edge_length > 0) || !(params.label_truncation > 0) || !(params.label_smoothness >= 0) ||
+      !(params.roof_part_min_area >= 0) || !(params.bbox_tolerance > 0) || !(params.partial_margin >= 0) ||
+      params.max_roof_planes < 1 || params.max_lines < 0)
     throw UsageError("lod: bad parameters (min_run_length, max_corner_shift, planarity_tolerance > 0; "
-                     "corner_merge_distance, corner_regularization, fill_rings, fill_max_distance, footprint_simplify, coplanar_angle_deg, coplanar_distance, vertical_wall_deg >= 0; ground_quantile in [0, 1])");
+                     "corner_merge_distance, corner_regularization, fill_rings, fill_max_distance, footprint_simplify, coplanar_angle_deg, coplanar_distance, vertical_wall_deg >= 0; ground_quantile in [0, 1]; roof-driven: footprint_cell, min_edge_length, label_truncation, bbox_tolerance > 0, max_roof_planes >= 1)");
   const std::size_t nf = soup.num_faces();
   if (seg.label.size() != nf || seg.segment.size() != nf || seg.building.size() != nf)
     throw UsageError("lod: the segmentation has " + std::to_string(seg.label.size()) + " labels for " +
@@ -677,23 +733,175 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
   std::vector<std::vector<uint32_t>> faces(std::size_t(std::max(nb, 0)));
   for (std::size_t f = 0; f < nf; ++f)
     if (fbuild[f] >= 0) faces[fbuild[f]].push_back(uint32_t(f));
+  // Buildings cut by the edge of the capture: a face within partial_margin of a vertex of the
+  // mesh's outer boundary (the boundary loop with the largest horizontal extent).
+  std::vector<char> partial(std::size_t(std::max(nb, 0)), 0);
+  {
+    std::unordered_map<uint64_t, uint32_t> all;
+    all.reserve(3 * nf);
+    for (std::size_t f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) all.emplace(edge_key(soup.triangles[f][k], soup.triangles[f][(k + 1) % 3]), 0);
+    std::unordered_map<uint32_t, uint32_t> bnext;
+    for (std::size_t f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t u = soup.triangles[f][k], v = soup.triangles[f][(k + 1) % 3];
+        if (!all.count(edge_key(v, u))) bnext[u] = v;
+      }
+    std::vector<uint32_t> best_loop;
+    double best_extent = -1;
+    std::unordered_map<uint32_t, char> seen;
+    for (const auto& [s0, unused] : bnext) {
+      if (seen.count(s0)) continue;
+      std::vector<uint32_t> loop;
+      uint32_t v = s0;
+      Box3 box;
+      for (std::size_t guard = 0; guard <= bnext.size() && !seen.count(v); ++guard) {
+        seen[v] = 1;
+        loop.push_back(v);
+        box.extend(soup.positions[v]);
+        auto it = bnext.find(v);
+        if (it == bnext.end()) break;
+        v = it->second;
+      }
+      const double ext = box.empty() ? 0 : box.extent().x * box.extent().y;
+      if (ext > best_extent) { best_extent = ext; best_loop.swap(loop); }
+    }
+    const double cell = std::max(params.partial_margin, 1e-3);
+    std::unordered_map<uint64_t, std::vector<uint32_t>> hash;
+    const auto key = [&](long long i, long long j) { return (uint64_t(uint32_t(i)) << 32) | uint32_t(j); };
+    for (uint32_t v : best_loop)
+      hash[key(std::llround(std::floor(soup.positions[v].x / cell)), std::llround(std::floor(soup.positions[v].y / cell)))].push_back(v);
+    if (!hash.empty())
+      for (std::size_t f = 0; f < nf && params.partial_margin > 0; ++f) {
+        const int b = fbuild[f];
+        if (b < 0 || partial[b]) continue;
+        for (int k = 0; k < 3 && !partial[b]; ++k) {
+          const Vec3 p = soup.corner(f, k);
+          const long long ci = std::llround(std::floor(p.x / cell)), cj = std::llround(std::floor(p.y / cell));
+          for (long long di = -1; di <= 1 && !partial[b]; ++di)
+            for (long long dj = -1; dj <= 1 && !partial[b]; ++dj) {
+              auto it = hash.find(key(ci + di, cj + dj));
+              if (it == hash.end()) continue;
+              for (uint32_t v : it->second)
+                if (std::hypot(soup.positions[v].x - p.x, soup.positions[v].y - p.y) <= params.partial_margin) {
+                  partial[b] = 1;
+                  break;
+                }
+            }
+        }
+      }
+  }
+  // Roof-driven inputs: per building its horizontal box, the raster of its faces (neighbours
+  // whose box overlaps take the pixels where they are higher) and its footprint, made lazily
+  // (an earlier building's footprint is cut out of a later one's: no model overlaps another).
+  std::vector<std::array<double, 4>> bbox(std::size_t(std::max(nb, 0)), {INFINITY, INFINITY, -INFINITY, -INFINITY});
+  for (int b = 0; b < nb; ++b)
+    for (uint32_t f : faces[b])
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 p = soup.corner(f, k);
+        auto& x = bbox[b];
+        x[0] = std::min(x[0], p.x); x[1] = std::min(x[1], p.y);
+        x[2] = std::max(x[2], p.x); x[3] = std::max(x[3], p.y);
+      }
+  const auto overlaps = [&](int a, int c) {
+    const double t = 2 * params.footprint_cell;
+    return bbox[a][0] <= bbox[c][2] + t && bbox[c][0] <= bbox[a][2] + t && bbox[a][1] <= bbox[c][3] + t &&
+           bbox[c][1] <= bbox[a][3] + t;
+  };
+  std::vector<lod_detail::BuildingRaster> rasters(std::size_t(std::max(nb, 0)));
+  std::vector<lod_detail::Ring2> footprints(std::size_t(std::max(nb, 0)));
+  std::vector<double> thetas(std::size_t(std::max(nb, 0)), 0.0);
+  std::vector<char> have_fp(std::size_t(std::max(nb, 0)), 0);
+  const auto footprint_of = [&](int b) -> const lod_detail::Ring2& {
+    if (have_fp[b]) return footprints[b];
+    have_fp[b] = 1;
+    std::vector<uint32_t> others;
+    for (int c = 0; c < nb; ++c)
+      if (c != b && overlaps(b, c)) others.insert(others.end(), faces[c].begin(), faces[c].end());
+    rasters[b] = lod_detail::building_raster(soup, faces[b], others, params.footprint_cell);
+    std::map<int, double> wall_area;
+    for (uint32_t f : faces[b])
+      if (valid_seg(fseg[f]) && planes[fseg[f]].type == PlaneType::wall)
+        wall_area[fseg[f]] += triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
+    std::vector<double> ang, w;
+    for (auto [s, a] : wall_area) {
+      const Vec3 n = planes[s].n;
+      ang.push_back(std::atan2(n.x, -n.y));  // the wall's horizontal direction
+      w.push_back(a);
+    }
+    footprints[b] = lod_detail::building_footprint(rasters[b], ang, w, params, &thetas[b]);
+    return footprints[b];
+  };
   std::vector<BuildingModel> out;
   for (int b = 0; b < nb; ++b) {
     BuildingModel m;
     m.id = b;
     double ground_z = NAN;
     std::string reason;
-    try {
-      if (faces[b].empty()) throw std::runtime_error("no faces");
-      reason = stitch_building(soup, seg, planes, fbuild, fseg, b, faces[b], dmap, params, m, &ground_z);
-      if (reason.empty()) reason = validate_model(m, params);
-    } catch (const std::exception& e) {
-      reason = std::string("stitching failed: ") + e.what();
+    if (params.stitch) {
+      try {
+        if (faces[b].empty()) throw std::runtime_error("no faces");
+        reason = stitch_building(soup, seg, planes, fbuild, fseg, b, faces[b], dmap, params, m, &ground_z);
+        if (reason.empty()) reason = validate_model(m, params);
+      } catch (const std::exception& e) {
+        reason = std::string("stitching failed: ") + e.what();
+      }
+    } else {
+      reason = "stitching off";
+    }
+    if (!reason.empty() && params.roof_driven && !faces[b].empty()) {
+      BuildingModel rd;
+      rd.id = b;
+      std::string rerr;
+      try {
+        if (!std::isfinite(ground_z)) {
+          double median = NAN;
+          ground_seam(soup, seg, planes, fbuild, fseg, b, faces[b], dmap, params, &ground_z, &median);
+        }
+        lod_detail::Ring2 fp = footprint_of(b);
+        const auto& R = rasters[b];
+        if (!std::isfinite(ground_z)) {
+          // No seam against the ground: a low quantile of the bare earth under the footprint.
+          std::vector<double> zs;
+          if (!seg.bare_earth.empty())
+            for (const auto& q : fp) zs.push_back(seg.bare_earth.height(q.x, q.y));
+          if (!zs.empty()) {
+            std::sort(zs.begin(), zs.end());
+            ground_z = zs[std::size_t(std::lround(params.ground_quantile * double(zs.size() - 1)))];
+          } else {
+            ground_z = R.zmin;
+          }
+        }
+        std::vector<lod_detail::Ring2> earlier;
+        for (int c = 0; c < b; ++c)
+          if (overlaps(b, c)) {
+            const auto& o = footprint_of(c);
+            if (o.size() >= 3) earlier.push_back(o);
+          }
+        if (!earlier.empty() && fp.size() >= 3) fp = lod_detail::subtract_rings(fp, earlier);
+        if (fp.size() < 3) {
+          rerr = "no footprint";
+        } else {
+          rerr = lod_detail::roof_driven_model(soup, faces[b], fseg, planes, R, fp, thetas[b], ground_z, params, rd);
+          if (rerr.empty()) rerr = validate_model(rd, params);
+        }
+      } catch (const std::exception& e) {
+        rerr = e.what();
+      }
+      if (rerr.empty()) {
+        rd.status = ModelStatus::ok;
+        rd.method = ModelMethod::roof_driven;
+        rd.reason = "stitching: " + reason;
+        m = std::move(rd);
+        reason.clear();
+      } else {
+        reason += "; roof-driven: " + rerr;
+      }
     }
     if (!reason.empty()) {
       BuildingModel fb;
       fb.id = b;
-      fb.status = "failed";
+      fb.status = ModelStatus::failed;
       fb.reason = reason;
       if (params.fallback && !faces[b].empty()) {
         try {
@@ -721,7 +929,7 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
           if (perr.empty()) {
             fb = std::move(prism);
             fb.id = b;
-            fb.status = "fallback";
+            fb.status = ModelStatus::fallback;
             fb.reason = reason;
           } else {
             fb.reason = reason + "; footprint prism: " + perr;
@@ -731,6 +939,10 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
         }
       }
       m = std::move(fb);
+    }
+    if (partial[b]) {
+      if (m.status == ModelStatus::ok) m.status = ModelStatus::partial;
+      m.reason = m.reason.empty() ? "cut by the edge of the capture" : m.reason + "; cut by the edge of the capture";
     }
     out.push_back(std::move(m));
   }

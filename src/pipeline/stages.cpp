@@ -130,8 +130,8 @@ LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, cons
   nlohmann::json buildings = nlohmann::json::array();
   std::size_t polygons = 0;
   for (BuildingModel& m : res.models) {
-    nlohmann::json b = {{"id", m.id}, {"status", m.status}, {"reason", m.reason}};
-    if (m.status != "failed") {
+    nlohmann::json b = {{"id", m.id}, {"status", to_string(m.status)}, {"method", to_string(m.method)}, {"reason", m.reason}};
+    if (m.status != ModelStatus::failed) {
       try {
         // Texture: an atlas of the model's own faces, baked from the original photo texture.
         TexturedMesh tm = texture_model(m, source, source_textures, texture);
@@ -159,25 +159,28 @@ LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, cons
         b["texture_coverage"] = tm.bake.coverage();
         polygons += m.polygons.size();
       } catch (const std::exception& e) {
-        m.status = "failed";
+        m.status = ModelStatus::failed;
         m.reason = std::string("texture/write: ") + e.what();
-        b["status"] = m.status;
+        b["status"] = to_string(m.status);
         b["reason"] = m.reason;
       }
     }
-    if (m.status == "ok") ++res.ok;
-    else if (m.status == "fallback") ++res.fallback;
+    if (m.status == ModelStatus::ok) ++res.ok;
+    else if (m.status == ModelStatus::partial) ++res.partial;
+    else if (m.status == ModelStatus::fallback) ++res.fallback;
     else ++res.failed;
-    if (m.status != "ok") timer.report().warnings.push_back("building " + std::to_string(m.id) + ": " + m.status + " (" + m.reason + ")");
+    if (m.status != ModelStatus::ok)
+      timer.report().warnings.push_back("building " + std::to_string(m.id) + ": " + to_string(m.status) + " (" + m.reason + ")");
     buildings.push_back(b);
   }
   write_cityjson(out("buildings.city.json"), res.models, georef);
   for (const std::string& w : timer.report().warnings) log_warning(w);
-  timer.report().counts = {{"buildings", res.models.size()}, {"ok", res.ok}, {"fallback", res.fallback},
+  timer.report().counts = {{"buildings", res.models.size()}, {"ok", res.ok}, {"partial", res.partial}, {"fallback", res.fallback},
                            {"failed", res.failed}, {"polygons", polygons}};
   report.extra["buildings"] = buildings;
   report.stages.push_back(timer.finish());
-  log_info("lod: " + std::to_string(res.ok) + " ok, " + std::to_string(res.fallback) + " fallback, " +
+  log_info("lod: " + std::to_string(res.ok) + " ok, " + std::to_string(res.partial) + " partial, " +
+           std::to_string(res.fallback) + " fallback, " +
            std::to_string(res.failed) + " failed");
   return res;
 }

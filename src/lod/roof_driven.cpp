@@ -1,0 +1,691 @@
+/// Roof-driven LoD2.2 models (see roof_driven.hpp and docs/lod.md).
+#include "lod/roof_driven.hpp"
+#include "lod/roof_partition.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
+#include <sstream>
+
+namespace owt::lod_detail {
+
+void rasterize_faces(const TriangleSoup& soup, const std::vector<uint32_t>& faces, const Grid& g, std::vector<float>& top) {
+  const double step = 0.5 * g.cell;
+  for (uint32_t f : faces) {
+    const Vec3 a = soup.corner(f, 0), b = soup.corner(f, 1), c = soup.corner(f, 2);
+    const double lmax = std::max({norm(b - a), norm(c - b), norm(a - c)});
+    const int n = std::max(1, int(std::ceil(lmax / step)));
+    for (int i = 0; i <= n; ++i)
+      for (int j = 0; i + j <= n; ++j) {
+        const double u = double(i) / n, v = double(j) / n;
+        const Vec3 p = a + u * (b - a) + v * (c - a);
+        const int pi = int(std::floor((p.x - g.x0) / g.cell)), pj = int(std::floor((p.y - g.y0) / g.cell));
+        if (pi < 0 || pj < 0 || pi >= g.nx || pj >= g.ny) continue;
+        float& t = top[std::size_t(pj) * g.nx + pi];
+        if (std::isnan(t) || p.z > t) t = float(p.z);
+      }
+  }
+}
+
+BuildingRaster building_raster(const TriangleSoup& soup, const std::vector<uint32_t>& faces,
+                               const std::vector<uint32_t>& others, double cell) {
+  BuildingRaster r;
+  for (uint32_t f : faces)
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 p = soup.corner(f, k);
+      r.xmin = std::min(r.xmin, p.x); r.xmax = std::max(r.xmax, p.x);
+      r.ymin = std::min(r.ymin, p.y); r.ymax = std::max(r.ymax, p.y);
+      r.zmin = std::min(r.zmin, p.z); r.zmax = std::max(r.zmax, p.z);
+    }
+  if (!(r.xmax >= r.xmin)) return r;
+  Grid& g = r.grid;
+  g.cell = cell;
+  g.x0 = r.xmin - cell;
+  g.y0 = r.ymin - cell;
+  g.nx = int(std::ceil((r.xmax - r.xmin) / cell)) + 2;
+  g.ny = int(std::ceil((r.ymax - r.ymin) / cell)) + 2;
+  r.top.assign(g.size(), NAN);
+  rasterize_faces(soup, faces, g, r.top);
+  std::vector<float> other(g.size(), NAN);
+  rasterize_faces(soup, others, g, other);
+  r.own.assign(g.size(), 0);
+  for (std::size_t i = 0; i < g.size(); ++i)
+    r.own[i] = !std::isnan(r.top[i]) && (std::isnan(other[i]) || r.top[i] >= other[i]);
+  return r;
+}
+
+Ring2 building_footprint(const BuildingRaster& r, const std::vector<double>& wall_angles,
+                         const std::vector<double>& wall_weights, const LodParams& p, double* theta) {
+  const int closing = std::max(1, int(std::lround(p.footprint_closing / r.grid.cell)));
+  Ring2 raw = trace_outline(r.grid, r.own, closing, p.outline_tolerance);
+  if (raw.size() < 3) return {};
+  std::vector<double> ang = wall_angles, w = wall_weights;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    const P2 e = raw[(i + 1) % raw.size()] - raw[i];
+    ang.push_back(std::atan2(e.y, e.x));
+    w.push_back(norm2(e));
+  }
+  *theta = dominant_direction(ang, w);
+  RegularizeParams rp;
+  rp.snap_angle_deg = p.snap_angle_deg;
+  rp.parallel_angle_deg = p.parallel_angle_deg;
+  rp.min_edge_length = p.min_edge_length;
+  rp.inset = 0.5 * r.grid.cell;
+  return regularize_outline(raw, *theta, rp);
+}
+
+namespace {
+
+/// z = a x + b y + c of a non-vertical plane.
+struct HPlane {
+  double a = 0, b = 0, c = 0;
+  double z(P2 p) const { return a * p.x + b * p.y + c; }
+  Vec3 normal() const { return normalized(Vec3{-a, -b, 1}); }
+};
+
+HPlane from_plane(const Vec3& n, double d) { return {-n.x / n.z, -n.y / n.z, -d / n.z}; }
+
+struct Candidate {
+  HPlane h;
+  double area = 0;
+  std::vector<uint32_t> faces;
+  std::vector<uint8_t> occ;  // support pixels
+};
+
+double cell_area(const Partition& part, int c) {
+  Ring2 r;
+  for (int v : part.cells[c]) r.push_back(part.vertices[v]);
+  return ring_area(r);
+}
+
+uint64_t dkey(int u, int v) { return (uint64_t(uint32_t(u)) << 32) | uint32_t(v); }
+
+/// Merges ring r2 into r1 when they share exactly one contiguous chain of edges and touch
+/// nowhere else (the union of two disks glued along one arc is a disk). Returns false otherwise.
+bool merge_rings(std::vector<int>& r1, const std::vector<int>& r2) {
+  const std::size_t n1 = r1.size(), n2 = r2.size();
+  std::set<uint64_t> e2;
+  for (std::size_t i = 0; i < n2; ++i) e2.insert(dkey(r2[i], r2[(i + 1) % n2]));
+  std::vector<char> mark(n1, 0);
+  std::size_t marked = 0;
+  for (std::size_t i = 0; i < n1; ++i)
+    if (e2.count(dkey(r1[(i + 1) % n1], r1[i]))) { mark[i] = 1; ++marked; }
+  if (marked == 0 || marked == n1) return false;
+  std::size_t runs = 0, s = 0;
+  for (std::size_t i = 0; i < n1; ++i)
+    if (mark[i] && !mark[(i + n1 - 1) % n1]) { ++runs; s = i; }
+  if (runs != 1) return false;
+  const std::size_t e = (s + marked - 1) % n1;  // last marked edge
+  std::set<int> run_vertices;
+  for (std::size_t k = 0; k <= marked; ++k) run_vertices.insert(r1[(s + k) % n1]);
+  std::set<int> v1(r1.begin(), r1.end());
+  for (int v : r2)
+    if (v1.count(v) && !run_vertices.count(v)) return false;  // a pinch elsewhere
+  std::vector<int> out;
+  // r1 from the run's end vertex around to its start vertex.
+  for (std::size_t k = (e + 1) % n1;; k = (k + 1) % n1) {
+    out.push_back(r1[k]);
+    if (k == s) break;
+  }
+  const int start = r1[s], stop = r1[(e + 1) % n1];
+  std::size_t p = 0;
+  while (r2[p] != start) ++p;
+  for (std::size_t k = (p + 1) % n2; r2[k] != stop; k = (k + 1) % n2) out.push_back(r2[k]);
+  r1.swap(out);
+  return true;
+}
+
+}  // namespace
+
+std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32_t>& faces,
+                              const std::vector<int32_t>& fseg, const std::vector<Plane>& planes,
+                              const BuildingRaster& R, const Ring2& footprint, double theta,
+                              double ground_z, const LodParams& prm, BuildingModel& m) {
+  if (footprint.size() < 3) return "no footprint";
+  const Grid& g = R.grid;
+  const double px_area = g.cell * g.cell;
+  // --- roof planes of the building, near-parallel ones merged ---
+  std::map<int, Candidate> by_seg;
+  for (uint32_t f : faces) {
+    const int s = fseg[f];
+    if (s < 0 || std::size_t(s) >= planes.size() || planes[s].type != PlaneType::roof) continue;
+    const Vec3 n = normalized(planes[s].n);
+    if (!(std::abs(n.z) > 0.2)) continue;
+    Candidate& c = by_seg[s];
+    c.faces.push_back(f);
+    c.area += triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
+  }
+  std::vector<Candidate> cand;
+  for (auto& [s, c] : by_seg) {
+    if (c.area < prm.roof_min_plane_area) continue;
+    const Vec3 n = normalized(planes[s].n);
+    c.h = from_plane(n, planes[s].d);
+    cand.push_back(std::move(c));
+  }
+  std::sort(cand.begin(), cand.end(), [](const Candidate& a, const Candidate& b) { return a.area > b.area; });
+  // Near-parallel planes at (nearly) the same height are one plane, refitted (area-weighted
+  // normal and centroid of their faces): they are never intersected with each other.
+  {
+    const double cmax = std::cos(prm.roof_merge_angle_deg * M_PI / 180);
+    std::vector<int> grp(cand.size());
+    std::iota(grp.begin(), grp.end(), 0);
+    const auto centroid = [&](const Candidate& c) {
+      Vec3 s{0, 0, 0};
+      double a = 0;
+      for (uint32_t f : c.faces) {
+        const Vec3 p0 = soup.corner(f, 0), p1 = soup.corner(f, 1), p2 = soup.corner(f, 2);
+        const double ar = triangle_area(p0, p1, p2);
+        s += ar * (p0 + p1 + p2) / 3.0;
+        a += ar;
+      }
+      return a > 0 ? s / a : s;
+    };
+    for (std::size_t j = 1; j < cand.size(); ++j)
+      for (std::size_t i = 0; i < j; ++i) {
+        if (grp[i] != int(i)) continue;
+        if (dot(cand[i].h.normal(), cand[j].h.normal()) < cmax) continue;
+        const Vec3 cj = centroid(cand[j]);
+        if (std::abs(cand[i].h.z({cj.x, cj.y}) - cj.z) < prm.roof_merge_distance) { grp[j] = int(i); break; }
+      }
+    std::vector<Candidate> merged;
+    for (std::size_t i = 0; i < cand.size(); ++i) {
+      if (grp[i] != int(i)) continue;
+      Candidate c = std::move(cand[i]);
+      bool grew = false;
+      for (std::size_t j = i + 1; j < cand.size(); ++j)
+        if (grp[j] == int(i)) {
+          c.faces.insert(c.faces.end(), cand[j].faces.begin(), cand[j].faces.end());
+          c.area += cand[j].area;
+          grew = true;
+        }
+      if (grew) {
+        Vec3 ns{0, 0, 0}, cs{0, 0, 0};
+        double a = 0;
+        for (uint32_t f : c.faces) {
+          const Vec3 p0 = soup.corner(f, 0), p1 = soup.corner(f, 1), p2 = soup.corner(f, 2);
+          Vec3 av = triangle_area_vector(p0, p1, p2);
+          if (av.z < 0) av = -av;
+          ns += av;
+          const double ar = 0.5 * norm(av);
+          cs += ar * (p0 + p1 + p2) / 3.0;
+          a += ar;
+        }
+        const Vec3 n = normalized(ns);
+        if (a > 0 && n.z > 0.2) c.h = from_plane(n, -dot(n, cs / a));
+      }
+      merged.push_back(std::move(c));
+    }
+    cand.swap(merged);
+  }
+  // Pixels of the footprint and their heights.
+  std::vector<uint8_t> infp(g.size(), 0);
+  std::vector<double> heights;
+  for (int j = 0; j < g.ny; ++j)
+    for (int i = 0; i < g.nx; ++i)
+      if (point_in_ring(footprint, g.centre(i, j))) {
+        infp[std::size_t(j) * g.nx + i] = 1;
+        const float t = R.top[std::size_t(j) * g.nx + i];
+        if (!std::isnan(t)) heights.push_back(t);
+      }
+  if (heights.empty()) return "no surface over the footprint";
+  if (cand.empty()) {
+    // No roof plane: one flat roof at the median top height.
+    std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
+    Candidate c;
+    c.h = {0, 0, heights[heights.size() / 2]};
+    c.area = 1;
+    cand.push_back(std::move(c));
+  }
+  if (cand.size() > std::size_t(prm.max_roof_planes)) cand.resize(std::size_t(prm.max_roof_planes));
+  for (Candidate& c : cand) {
+    std::vector<float> t(g.size(), NAN);
+    rasterize_faces(soup, c.faces, g, t);
+    c.occ.assign(g.size(), 0);
+    for (std::size_t i = 0; i < g.size(); ++i) c.occ[i] = !std::isnan(t[i]) && infp[i];
+  }
+
+  // --- lines: wall traces, roof-plane intersections, roof-part boundaries ---
+  std::vector<Line2> lines;
+  std::vector<P2> line_mid;  // a point of the line inside the footprint (for deduplication)
+  P2 fc{0, 0};
+  for (const P2& q : footprint) fc = fc + q;
+  fc = (1.0 / double(footprint.size())) * fc;
+  const double cos_dup = std::cos(prm.line_merge_angle_deg * M_PI / 180);
+  const auto add_line = [&](P2 p, P2 d) {
+    const double l = norm2(d);
+    if (!(l > 0)) return;
+    d = (1.0 / l) * d;
+    Line2 L{-d.y, d.x, 0};
+    L.c = -(L.a * p.x + L.b * p.y);
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      const Line2& o = lines[i];
+      if (std::abs(o.a * L.a + o.b * L.b) < cos_dup) continue;
+      if (std::abs(o.a * p.x + o.b * p.y + o.c) < prm.line_merge_distance) return;
+    }
+    for (std::size_t i = 0; i < footprint.size(); ++i) {
+      const P2 a = footprint[i], b = footprint[(i + 1) % footprint.size()];
+      const P2 e = b - a;
+      const double el = norm2(e);
+      if (!(el > 0)) continue;
+      if (std::abs(cross2(e, d)) / el > std::sin(prm.line_merge_angle_deg * M_PI / 180)) continue;
+      if (std::abs(cross2(e, p - a)) / el < prm.line_merge_distance) return;
+    }
+    lines.push_back(L);
+    line_mid.push_back(p);
+  };
+  const auto snap_dir = [&](P2 d) {
+    const double ang = std::atan2(d.y, d.x);
+    const double dev = std::remainder(ang - theta, M_PI / 2);
+    if (std::abs(dev) > prm.snap_angle_deg * M_PI / 180) return d;
+    return P2{std::cos(ang - dev), std::sin(ang - dev)};
+  };
+  // Roof-part boundaries: the regularised outline of each plane's support.
+  RegularizeParams rp;
+  rp.snap_angle_deg = prm.snap_angle_deg;
+  rp.parallel_angle_deg = prm.parallel_angle_deg;
+  rp.min_edge_length = prm.min_edge_length;
+  rp.inset = 0.5 * g.cell;
+  const int closing = std::max(1, int(std::lround(prm.footprint_closing / g.cell)));
+  // Wall traces (vertical planes of the building).
+  {
+    std::map<int, double> wall_area;
+    for (uint32_t f : faces) {
+      const int s = fseg[f];
+      if (s < 0 || std::size_t(s) >= planes.size() || planes[s].type != PlaneType::wall) continue;
+      wall_area[s] += triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
+    }
+    std::vector<std::pair<double, int>> walls;
+    for (auto [s, a] : wall_area)
+      if (a >= prm.roof_min_plane_area) walls.push_back({a, s});
+    std::sort(walls.rbegin(), walls.rend());
+    for (auto [a, s] : walls) {
+      const Vec3 n = planes[s].n;
+      const double h = std::hypot(n.x, n.y);
+      if (!(h > 0.9)) continue;
+      P2 d = snap_dir({-n.y / h, n.x / h});
+      // Through the foot point of the plane nearest to the footprint centre.
+      const double off = (n.x * fc.x + n.y * fc.y + planes[s].d) / (h * h);
+      const P2 p{fc.x - off * n.x, fc.y - off * n.y};
+      add_line(p, d);
+    }
+  }
+  // Intersections of non-parallel roof planes whose supports both come near the line.
+  const double sin_min = std::sin(prm.intersection_min_angle_deg * M_PI / 180);
+  const auto support_near = [&](const Candidate& c, const Line2& L, double dist) {
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i)
+        if (c.occ[std::size_t(j) * g.nx + i]) {
+          const P2 q = g.centre(i, j);
+          if (std::abs(L.a * q.x + L.b * q.y + L.c) < dist) return true;
+        }
+    return false;
+  };
+  for (std::size_t i = 0; i < cand.size(); ++i)
+    for (std::size_t j = i + 1; j < cand.size(); ++j) {
+      if (norm(cross(cand[i].h.normal(), cand[j].h.normal())) < sin_min) continue;
+      const double a = cand[i].h.a - cand[j].h.a, b = cand[i].h.b - cand[j].h.b, c = cand[i].h.c - cand[j].h.c;
+      const double l = std::hypot(a, b);
+      if (!(l > 1e-9)) continue;
+      const Line2 L{a / l, b / l, c / l};
+      const double near = 2 * g.cell + prm.min_edge_length;
+      if (!support_near(cand[i], L, near) || !support_near(cand[j], L, near)) continue;
+      // The line's point nearest the footprint centre; its height must be in the building's range.
+      const double off = L.a * fc.x + L.b * fc.y + L.c;
+      const P2 p{fc.x - off * L.a, fc.y - off * L.b};
+      add_line(p, P2{-L.b, L.a});
+    }
+  for (const Candidate& c : cand) {
+    Ring2 raw = trace_outline(g, c.occ, closing, prm.outline_tolerance);
+    if (raw.size() < 3) continue;
+    Ring2 r = regularize_outline(raw, theta, rp);
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const P2 a = r[i], b = r[(i + 1) % r.size()];
+      if (norm2(b - a) < prm.min_edge_length) continue;
+      // Edges on the footprint boundary are already there (add_line drops them).
+      add_line(0.5 * (a + b), b - a);
+    }
+  }
+  if (lines.size() > std::size_t(prm.max_lines)) lines.resize(std::size_t(prm.max_lines));
+
+  // --- partition and labelling ---
+  Partition part = partition_footprint(footprint, lines);
+  const std::size_t nc = part.cells.size(), nl = cand.size();
+  if (nc == 0) return "the footprint partition has no cells";
+  const double zlo = ground_z + prm.min_roof_height, zhi = R.zmax + prm.bbox_tolerance;
+  std::vector<std::vector<double>> cost(nl, std::vector<double>(nc, 0.0));
+  std::vector<double> carea(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    Ring2 r;
+    for (int v : part.cells[c]) r.push_back(part.vertices[v]);
+    carea[c] = ring_area(r);
+    double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    for (const P2& q : r) { x0 = std::min(x0, q.x); y0 = std::min(y0, q.y); x1 = std::max(x1, q.x); y1 = std::max(y1, q.y); }
+    const int i0 = std::max(0, int(std::floor((x0 - g.x0) / g.cell))), i1 = std::min(g.nx - 1, int(std::floor((x1 - g.x0) / g.cell)));
+    const int j0 = std::max(0, int(std::floor((y0 - g.y0) / g.cell))), j1 = std::min(g.ny - 1, int(std::floor((y1 - g.y0) / g.cell)));
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const float t = R.top[std::size_t(j) * g.nx + i];
+        if (std::isnan(t)) continue;
+        const P2 q = g.centre(i, j);
+        if (!point_in_ring(r, q)) continue;
+        for (std::size_t l = 0; l < nl; ++l)
+          cost[l][c] += std::min(std::abs(cand[l].h.z(q) - double(t)), prm.label_truncation) * px_area;
+      }
+    // A plane that leaves the building's height range at a corner of the cell is not a label.
+    for (std::size_t l = 0; l < nl; ++l)
+      for (const P2& q : r) {
+        const double z = cand[l].h.z(q);
+        if (!(z >= zlo && z <= zhi)) { cost[l][c] += 1e6 * std::max(carea[c], px_area); break; }
+      }
+  }
+  std::vector<int> label = label_cells(part, cost, prm.label_smoothness);
+  if (std::getenv("OWT_LOD_DEBUG")) {
+    std::fprintf(stderr, "[rd] ground %.2f zmax %.2f footprint", ground_z, R.zmax);
+    for (const P2& q : footprint) std::fprintf(stderr, " (%.2f,%.2f)", q.x, q.y);
+    std::fprintf(stderr, "\n[rd] %zu planes:", cand.size());
+    for (const auto& c : cand) std::fprintf(stderr, " [%.3f %.3f %.2f a=%.1f]", c.h.a, c.h.b, c.h.c, c.area);
+    std::fprintf(stderr, "\n[rd] %zu lines, %zu cells; labels", lines.size(), nc);
+    for (std::size_t c = 0; c < nc; ++c) std::fprintf(stderr, " %d(%.1f)", label[c], carea[c]);
+    std::fprintf(stderr, "\n");
+  }
+
+  // --- size rule: roof parts (connected cells of one plane) below roof_part_min_area join the
+  // neighbouring part with the longest shared boundary ---
+  for (int iter = 0; iter < 50; ++iter) {
+    std::vector<int> comp(nc, -1);
+    std::vector<double> comp_area;
+    std::vector<std::vector<std::size_t>> adj(nc);
+    for (const auto& e : part.edges)
+      if (e.left >= 0 && e.right >= 0) { adj[e.left].push_back(std::size_t(e.right)); adj[e.right].push_back(std::size_t(e.left)); }
+    for (std::size_t c = 0; c < nc; ++c) {
+      if (comp[c] >= 0) continue;
+      const int id = int(comp_area.size());
+      comp_area.push_back(0);
+      std::vector<std::size_t> st{c};
+      comp[c] = id;
+      while (!st.empty()) {
+        const std::size_t q = st.back();
+        st.pop_back();
+        comp_area[id] += carea[q];
+        for (std::size_t r : adj[q])
+          if (comp[r] < 0 && label[r] == label[q]) { comp[r] = id; st.push_back(r); }
+      }
+    }
+    // The smallest part below the limit.
+    int small = -1;
+    for (std::size_t k = 0; k < comp_area.size(); ++k)
+      if (comp_area[k] < prm.roof_part_min_area && (small < 0 || comp_area[k] < comp_area[small])) small = int(k);
+    if (small < 0 || comp_area.size() < 2) break;
+    std::map<int, double> shared;
+    for (const auto& e : part.edges) {
+      if (e.left < 0 || e.right < 0) continue;
+      const double len = norm2(part.vertices[e.v] - part.vertices[e.u]);
+      if (comp[e.left] == small && comp[e.right] != small) shared[label[e.right]] += len;
+      if (comp[e.right] == small && comp[e.left] != small) shared[label[e.left]] += len;
+    }
+    if (shared.empty()) break;
+    int to = -1;
+    double best = -1;
+    for (auto [l, len] : shared)
+      if (len > best) { best = len; to = l; }
+    for (std::size_t c = 0; c < nc; ++c)
+      if (comp[c] == small) label[c] = to;
+  }
+
+  // --- cells of one label merged into simple polygons ---
+  std::vector<std::vector<int>> rings;
+  std::vector<int> ring_label;
+  std::vector<int> group(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    group[c] = int(c);
+    rings.push_back(part.cells[c]);
+    ring_label.push_back(label[c]);
+  }
+  std::vector<int> gparent(nc);
+  std::iota(gparent.begin(), gparent.end(), 0);
+  const auto gfind = [&](int x) { while (gparent[x] != x) x = gparent[x] = gparent[gparent[x]]; return x; };
+  std::vector<std::size_t> order(part.edges.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const auto& ea = part.edges[a];
+    const auto& eb = part.edges[b];
+    return norm2(part.vertices[ea.v] - part.vertices[ea.u]) > norm2(part.vertices[eb.v] - part.vertices[eb.u]);
+  });
+  for (int pass = 0; pass < 8; ++pass) {
+    bool any = false;
+    for (std::size_t k : order) {
+      const auto& e = part.edges[k];
+      if (e.left < 0 || e.right < 0 || label[e.left] != label[e.right]) continue;
+      const int a = gfind(e.left), b = gfind(e.right);
+      if (a == b) continue;
+      if (merge_rings(rings[a], rings[b])) {
+        gparent[b] = a;
+        rings[b].clear();
+        any = true;
+      }
+    }
+    if (!any) break;
+  }
+  std::vector<int> alive;
+  for (std::size_t c = 0; c < nc; ++c)
+    if (gfind(int(c)) == int(c)) alive.push_back(int(c));
+  // The outer ring (footprint with every arrangement vertex on it).
+  std::vector<int> outer;
+  {
+    std::map<int, int> next;
+    for (const auto& e : part.edges) {
+      if (e.left >= 0 && e.right < 0) next[e.u] = e.v;
+      else if (e.right >= 0 && e.left < 0) next[e.v] = e.u;
+    }
+    if (next.empty()) return "the partition has no outer boundary";
+    const int s = next.begin()->first;
+    int v = s;
+    for (std::size_t guard = 0; guard <= next.size(); ++guard) {
+      outer.push_back(v);
+      auto it = next.find(v);
+      if (it == next.end()) return "the partition's outer boundary is open";
+      v = it->second;
+      if (v == s) break;
+    }
+    if (v != s || outer.size() != next.size()) return "the partition's outer boundary is not one ring";
+  }
+  // Collinear vertices used by exactly two faces (counting the outside) are dropped.
+  {
+    std::map<int, int> users;
+    std::set<int> on_outer(outer.begin(), outer.end());
+    for (int gi : alive)
+      for (int v : rings[gi]) ++users[v];
+    for (int v : outer) ++users[v];
+    std::set<int> drop;
+    const auto collinear_in = [&](const std::vector<int>& r, int v, std::pair<int, int>* nb) {
+      for (std::size_t i = 0; i < r.size(); ++i)
+        if (r[i] == v) {
+          const int a = r[(i + r.size() - 1) % r.size()], b = r[(i + 1) % r.size()];
+          *nb = {std::min(a, b), std::max(a, b)};
+          const P2 pa = part.vertices[a] - part.vertices[v], pb = part.vertices[b] - part.vertices[v];
+          return std::abs(cross2(pa, pb)) <= 1e-9 * norm2(pa) * norm2(pb) && dot2(pa, pb) < 0;
+        }
+      return false;
+    };
+    for (auto [v, n] : users) {
+      if (n != 2) continue;
+      std::vector<const std::vector<int>*> rs;
+      for (int gi : alive)
+        if (std::find(rings[gi].begin(), rings[gi].end(), v) != rings[gi].end()) rs.push_back(&rings[gi]);
+      if (on_outer.count(v)) rs.push_back(&outer);
+      if (rs.size() != 2) continue;
+      std::pair<int, int> n0, n1;
+      if (collinear_in(*rs[0], v, &n0) && collinear_in(*rs[1], v, &n1) && n0 == n1) drop.insert(v);
+    }
+    // Drop non-adjacent ones only per pass would be safer; neighbours of a dropped vertex keep
+    // their own test valid because collinearity is transitive along one line.
+    const auto strip = [&](std::vector<int>& r) {
+      std::vector<int> o;
+      for (int v : r)
+        if (!drop.count(v)) o.push_back(v);
+      r.swap(o);
+    };
+    for (int gi : alive) strip(rings[gi]);
+    strip(outer);
+  }
+  // --- heights, columns and polygons ---
+  std::map<int, std::vector<double>> column;
+  const auto zof = [&](int gi, int v) { return cand[std::size_t(ring_label[gi])].h.z(part.vertices[v]); };
+  for (int gi : alive)
+    for (int v : rings[gi]) column[v].push_back(zof(gi, v));
+  for (int v : outer) column[v].push_back(ground_z);
+  constexpr double kLevelTol = 1e-4;
+  for (auto& [v, zs] : column) {
+    std::sort(zs.begin(), zs.end());
+    std::vector<double> u;
+    for (double z : zs)
+      if (u.empty() || z - u.back() > kLevelTol) u.push_back(z);
+    zs.swap(u);
+  }
+  std::vector<Vec3> corners;
+  std::map<std::pair<int, int>, int> corner_id;
+  const auto level = [&](int v, double z) {
+    const auto& zs = column[v];
+    int best = 0;
+    for (std::size_t i = 1; i < zs.size(); ++i)
+      if (std::abs(zs[i] - z) < std::abs(zs[best] - z)) best = int(i);
+    return best;
+  };
+  const auto corner = [&](int v, int lv) {
+    auto [it, ins] = corner_id.emplace(std::make_pair(v, lv), int(corners.size()));
+    if (ins) corners.push_back({part.vertices[v].x, part.vertices[v].y, column[v][std::size_t(lv)]});
+    return it->second;
+  };
+  std::vector<std::vector<int>> polys;
+  std::vector<std::string> types;
+  std::vector<Line2> wall_line;  // per polygon: the wall's vertical plane (outward normal), c = NaN else
+  std::map<uint64_t, int> edge_group;
+  for (int gi : alive)
+    for (std::size_t i = 0; i < rings[gi].size(); ++i)
+      edge_group[dkey(rings[gi][i], rings[gi][(i + 1) % rings[gi].size()])] = gi;
+  for (int gi : alive) {
+    std::vector<int> poly;
+    for (int v : rings[gi]) poly.push_back(corner(v, level(v, zof(gi, v))));
+    polys.push_back(std::move(poly));
+    types.push_back("RoofSurface");
+  }
+  {
+    std::vector<int> poly;
+    for (auto it = outer.rbegin(); it != outer.rend(); ++it) poly.push_back(corner(*it, level(*it, ground_z)));
+    polys.push_back(std::move(poly));
+    types.push_back("GroundSurface");
+  }
+  for (int gi : alive) {
+    const auto& r = rings[gi];
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const int u = r[i], v = r[(i + 1) % r.size()];
+      auto it = edge_group.find(dkey(v, u));
+      const double hu = zof(gi, u), hv = zof(gi, v);
+      double lu = ground_z, lv = ground_z;
+      if (it != edge_group.end()) {
+        lu = zof(it->second, u);
+        lv = zof(it->second, v);
+      }
+      const int Lhu = level(u, hu), Lhv = level(v, hv), Llu = level(u, lu), Llv = level(v, lv);
+      if (Lhu == Llu && Lhv == Llv) continue;  // same heights: no wall
+      if (Lhu >= Llu && Lhv >= Llv) {
+        std::vector<int> poly{corner(v, Lhv), corner(u, Lhu)};
+        for (int k = Lhu - 1; k > Llu; --k) poly.push_back(corner(u, k));
+        if (Llu != Lhu) poly.push_back(corner(u, Llu));
+        if (Llv != Lhv) poly.push_back(corner(v, Llv));
+        for (int k = Llv + 1; k < Lhv; ++k) poly.push_back(corner(v, k));
+        polys.push_back(std::move(poly));
+        types.push_back("WallSurface");
+        const P2 d = part.vertices[v] - part.vertices[u];
+        const double l = norm2(d);
+        Line2 wl{d.y / l, -d.x / l, 0};
+        wl.c = -(wl.a * part.vertices[u].x + wl.b * part.vertices[u].y);
+        wall_line.resize(polys.size());
+        wall_line.back() = wl;
+      } else if (Lhu <= Llu && Lhv <= Llv) {
+        if (it == edge_group.end()) return "a roof part lies below the floor";
+        // the other side is higher: it emits this wall
+      } else {
+        return "two roof planes cross inside a cell edge";
+      }
+    }
+  }
+  wall_line.resize(polys.size(), Line2{0, 0, NAN});
+  for (std::size_t i = 0; i < polys.size(); ++i)
+    if (types[i] != "WallSurface") wall_line[i].c = NAN;
+  // Walls in one vertical plane that share an edge are one polygon (a gable end under two
+  // roof parts, a wall under roof parts split by a line).
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (std::size_t i = 0; i < polys.size() && !changed; ++i) {
+      if (std::isnan(wall_line[i].c) || polys[i].empty()) continue;
+      for (std::size_t j = i + 1; j < polys.size() && !changed; ++j) {
+        if (std::isnan(wall_line[j].c) || polys[j].empty()) continue;
+        const Line2 &a = wall_line[i], &b = wall_line[j];
+        if (std::abs(a.a - b.a) > 1e-9 || std::abs(a.b - b.b) > 1e-9 || std::abs(a.c - b.c) > 1e-6) continue;
+        if (merge_rings(polys[i], polys[j])) {
+          polys[j].clear();
+          changed = true;
+        }
+      }
+    }
+  }
+  {
+    std::vector<std::vector<int>> kp;
+    std::vector<std::string> kt;
+    for (std::size_t i = 0; i < polys.size(); ++i)
+      if (!polys[i].empty()) { kp.push_back(std::move(polys[i])); kt.push_back(types[i]); }
+    polys.swap(kp);
+    types.swap(kt);
+  }
+  // Corners used by exactly two polygons, between the same two neighbours in both and on their
+  // straight line, are dropped from both (the closed surface stays closed).
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<int> users(corners.size(), 0);
+    for (const auto& p : polys)
+      for (int c : p) ++users[std::size_t(c)];
+    for (std::size_t c = 0; c < corners.size() && !changed; ++c) {
+      if (users[c] != 2) continue;
+      std::vector<std::pair<std::size_t, std::size_t>> at;  // (polygon, position)
+      for (std::size_t i = 0; i < polys.size(); ++i)
+        for (std::size_t k = 0; k < polys[i].size(); ++k)
+          if (polys[i][k] == int(c)) at.push_back({i, k});
+      if (at.size() != 2 || at[0].first == at[1].first) continue;
+      bool ok = true;
+      std::pair<int, int> nb[2];
+      for (int q = 0; q < 2 && ok; ++q) {
+        const auto& p = polys[at[q].first];
+        if (p.size() <= 3) { ok = false; break; }
+        const int a = p[(at[q].second + p.size() - 1) % p.size()], b = p[(at[q].second + 1) % p.size()];
+        nb[q] = {std::min(a, b), std::max(a, b)};
+        const Vec3 da = corners[std::size_t(a)] - corners[c], db = corners[std::size_t(b)] - corners[c];
+        ok = norm(cross(da, db)) <= 1e-9 * norm(da) * norm(db) && dot(da, db) < 0;
+      }
+      if (!ok || nb[0] != nb[1]) continue;
+      for (int q = 0; q < 2; ++q) {
+        auto& p = polys[at[q].first];
+        p.erase(std::find(p.begin(), p.end(), int(c)));
+      }
+      changed = true;
+    }
+  }
+  // Every corner within the building's box (grown by bbox_tolerance).
+  const double tol = prm.bbox_tolerance;
+  for (const Vec3& c : corners)
+    if (c.x < R.xmin - tol || c.x > R.xmax + tol || c.y < R.ymin - tol || c.y > R.ymax + tol ||
+        c.z < std::min(ground_z, R.zmin) - tol || c.z > R.zmax + tol) {
+      std::ostringstream os;
+      os << "roof-driven corner (" << c.x << ", " << c.y << ", " << c.z << ") outside the building's box";
+      return os.str();
+    }
+  std::string err = assemble(m, corners, polys, types);
+  if (!err.empty()) return err;
+  return {};
+}
+
+}  // namespace owt::lod_detail

@@ -1,0 +1,382 @@
+// Tests of the roof-driven low-poly models (docs/lod.md, "Roof-driven models"): the outline
+// regularisation and the footprint partition on known polygons, and whole buildings on
+// generated aerial-style surfaces (a height field sampled on a grid, so walls are steep strips
+// one grid step wide, as a photogrammetric mesh of an aerial capture has them), run through the
+// real segmentation and build_models with the stitching off: a flat roof with a rooftop tank,
+// an L-shaped building, a gable roof, two attached buildings of different heights, a building
+// cut by the mesh edge (partial), and a building whose walls are mostly missing.
+#include <owt/diagnose.hpp>
+#include <owt/eval.hpp>
+#include <owt/lod.hpp>
+#include <owt/polygon.hpp>
+#include <owt/segment.hpp>
+
+#include "lod/footprint.hpp"
+#include "lod/roof_partition.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <iostream>
+#include <random>
+
+namespace {
+
+using owt::Vec3;
+using owt::lod_detail::P2;
+using owt::lod_detail::Ring2;
+
+/// A height field z = h(x, y) on a grid of `step` over [x0, x1] x [y0, y1]; triangles for which
+/// `drop` is true are left out (occluded walls).
+owt::TriangleSoup height_field(double x0, double y0, double x1, double y1, double step,
+                               const std::function<double(double, double)>& h,
+                               const std::function<bool(const Vec3&, const Vec3&, const Vec3&)>& drop = {}) {
+  owt::TriangleSoup s;
+  const int nx = int(std::lround((x1 - x0) / step)) + 1, ny = int(std::lround((y1 - y0) / step)) + 1;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const double x = x0 + i * step, y = y0 + j * step;
+      s.positions.push_back({x, y, h(x, y)});
+    }
+  const auto id = [&](int i, int j) { return uint32_t(j * nx + i); };
+  const auto add = [&](uint32_t a, uint32_t b, uint32_t c) {
+    if (drop && drop(s.positions[a], s.positions[b], s.positions[c])) return;
+    s.triangles.push_back({a, b, c});
+  };
+  for (int j = 0; j + 1 < ny; ++j)
+    for (int i = 0; i + 1 < nx; ++i) {
+      add(id(i, j), id(i + 1, j), id(i + 1, j + 1));
+      add(id(i, j), id(i + 1, j + 1), id(i, j + 1));
+    }
+  return s;
+}
+
+struct Block {
+  double x0, y0, x1, y1, z;
+};
+double blocks(const std::vector<Block>& bs, double x, double y) {
+  double z = 0;
+  for (const Block& b : bs)
+    if (x >= b.x0 && x <= b.x1 && y >= b.y0 && y <= b.y1) z = std::max(z, b.z);
+  return z;
+}
+
+owt::BareEarth flat_earth(double x0, double y0, double x1, double y1) {
+  owt::BareEarth be;
+  be.x0 = x0;
+  be.y0 = y0;
+  be.cell = 1;
+  be.nx = int(std::ceil(x1 - x0)) + 1;
+  be.ny = int(std::ceil(y1 - y0)) + 1;
+  be.z.assign(std::size_t(be.nx) * be.ny, 0.0f);
+  return be;
+}
+
+struct Result {
+  owt::Segmentation seg;
+  std::vector<owt::BuildingModel> models;
+};
+
+Result reconstruct(const owt::TriangleSoup& soup, double x0, double y0, double x1, double y1, bool stitch = false) {
+  Result r;
+  const owt::BareEarth be = flat_earth(x0, y0, x1, y1);
+  owt::SegmentParams sp;
+  sp.threads = 2;
+  r.seg = owt::segment_mesh(soup, &be, sp);
+  owt::LodParams lp;
+  lp.stitch = stitch;
+  r.models = owt::build_models(soup, r.seg, lp);
+  for (const auto& m : r.models)
+    std::cout << "[roof-driven] building " << m.id << ": " << owt::to_string(m.status) << " / "
+              << owt::to_string(m.method) << ", " << m.polygons.size() << " polygons, volume " << m.volume
+              << " m3; " << m.reason << "\n";
+  return r;
+}
+
+/// Distances between a model's visible polygons (no ground polygon) and its building's faces.
+owt::SymmetricDistance model_distance(const owt::TriangleSoup& soup, const Result& r, const owt::BuildingModel& m) {
+  owt::TriangleSoup own, vis;
+  own.positions = soup.positions;
+  for (std::size_t f = 0; f < soup.num_faces(); ++f)
+    if (r.seg.building[f] == m.id) own.triangles.push_back(soup.triangles[f]);
+  for (std::size_t p = 0; p < m.polygons.size(); ++p)
+    if (m.polygon_types[p] != "GroundSurface") owt::triangulate_polygon(m.polygons[p], vis);
+  owt::DistanceParams dp;
+  dp.samples_per_m2 = 20;
+  const owt::SymmetricDistance d = owt::symmetric_distance(vis, own, dp);
+  std::cout << "[roof-driven] building " << m.id << " model->surface rms " << d.a_to_b.rms << " p95 "
+            << d.a_to_b.p95 << " max " << d.a_to_b.max << "; surface->model rms " << d.b_to_a.rms << " p95 "
+            << d.b_to_a.p95 << "\n";
+  return d;
+}
+
+void expect_valid(const owt::BuildingModel& m) {
+  const owt::ManifoldCheck mc = owt::check_manifold(m.solid);
+  EXPECT_EQ(mc.boundary_edges, 0u);
+  EXPECT_TRUE(mc.manifold());
+  EXPECT_EQ(mc.components, 1u);
+  EXPECT_EQ(owt::count_self_intersecting_pairs(m.solid, 1), 0u);
+  EXPECT_EQ(owt::validate_model(m), "");  // closed, manifold, planar within 1 cm, volume > 0
+  EXPECT_GT(m.volume, 0);
+  // Outward: the signed volume of the triangulated solid is positive.
+  double v = 0;
+  const Vec3 o = m.solid.positions[0];
+  for (const auto& t : m.solid.triangles)
+    v += owt::dot(m.solid.positions[t[0]] - o, owt::cross(m.solid.positions[t[1]] - o, m.solid.positions[t[2]] - o));
+  EXPECT_GT(v, 0);
+}
+
+/// The largest model (by volume).
+const owt::BuildingModel& largest(const Result& r) {
+  return *std::max_element(r.models.begin(), r.models.end(),
+                           [](const auto& a, const auto& b) { return a.volume < b.volume; });
+}
+
+// Grid step 0.2 m; walls are placed half-way between grid lines (x = 0.1 + k*0.2), so the true
+// wall is the middle of the steep strip.
+constexpr double kStep = 0.2;
+
+}  // namespace
+
+TEST(RoofDriven, RegularizeSnapsNoisyRectangleAndDropsJog) {
+  // A 12 x 8 rectangle rotated by 20 degrees, its edges jittered by 5 cm, with a 0.4 m jog.
+  const double th = 20 * M_PI / 180;
+  const auto rot = [&](double x, double y) { return P2{x * std::cos(th) - y * std::sin(th), x * std::sin(th) + y * std::cos(th)}; };
+  Ring2 raw{rot(0, 0), rot(6, 0.05), rot(6.02, 0.4), rot(12, 0.43), rot(11.97, 8), rot(0.03, 7.96)};
+  const double theta = owt::lod_detail::dominant_direction({th, th + M_PI / 2}, {12, 8});
+  EXPECT_NEAR(theta, th, 1e-9);
+  const Ring2 reg = owt::lod_detail::regularize_outline(raw, theta, {});
+  ASSERT_EQ(reg.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const P2 e = reg[(i + 1) % 4] - reg[i];
+    const double dev = std::remainder(std::atan2(e.y, e.x) - th, M_PI / 2);
+    EXPECT_NEAR(dev, 0, 1e-9);  // snapped
+  }
+  EXPECT_NEAR(owt::lod_detail::ring_area(reg), 96, 96 * 0.04);
+  EXPECT_TRUE(owt::lod_detail::ring_is_simple(reg));
+}
+
+TEST(RoofDriven, TraceOutlineOfAnLShape) {
+  owt::lod_detail::Grid g;
+  g.cell = 0.25;
+  g.nx = 60;
+  g.ny = 60;
+  std::vector<uint8_t> occ(g.size(), 0);
+  for (int j = 4; j < 44; ++j)
+    for (int i = 4; i < 44; ++i)
+      if (i < 24 || j < 20) occ[std::size_t(j) * g.nx + i] = 1;
+  const Ring2 r = owt::lod_detail::trace_outline(g, occ, 1, 0.1);
+  ASSERT_EQ(r.size(), 6u);
+  EXPECT_NEAR(owt::lod_detail::ring_area(r), 0.0625 * (40 * 16 + 20 * 24), 1e-9);
+}
+
+TEST(RoofDriven, PartitionSplitsSquareByLine) {
+  const Ring2 sq{{0, 0}, {10, 0}, {10, 10}, {0, 10}};
+  // the diagonal x - y = 0 and a line outside the square
+  const double s = std::sqrt(0.5);
+  const auto part = owt::lod_detail::partition_footprint(sq, {{s, -s, 0}, {1, 0, -20}});
+  ASSERT_EQ(part.cells.size(), 2u);
+  double area = 0;
+  for (const auto& c : part.cells) {
+    Ring2 r;
+    for (int v : c) r.push_back(part.vertices[v]);
+    EXPECT_NEAR(owt::lod_detail::ring_area(r), 50, 1e-9);
+    area += owt::lod_detail::ring_area(r);
+  }
+  EXPECT_NEAR(area, 100, 1e-9);
+  // the two cells share the diagonal; the four outer edges each have one outside side
+  int inner = 0, outer = 0;
+  for (const auto& e : part.edges) (e.left >= 0 && e.right >= 0 ? inner : outer)++;
+  EXPECT_EQ(inner, 1);
+  EXPECT_EQ(outer, 4);
+  // attached neighbour: the square minus an overlapping one
+  const Ring2 cut = owt::lod_detail::subtract_rings(sq, {{{8, -1}, {20, -1}, {20, 11}, {8, 11}}});
+  EXPECT_NEAR(owt::lod_detail::ring_area(cut), 80, 1e-9);
+}
+
+// Flat roof 12 x 10 m at 6 m with a 2.4 x 2.4 m tank 2 m high on it: the tank (5.8 m² >
+// roof_part_min_area) stays a block of its own.
+TEST(RoofDriven, FlatRoofWithRooftopTank) {
+  const std::vector<Block> bs{{0.1, 0.1, 12.1, 10.1, 6}, {4.1, 3.1, 6.5, 5.5, 8}};
+  const auto soup = height_field(-8, -8, 20, 18, kStep, [&](double x, double y) { return blocks(bs, x, y); });
+  const Result r = reconstruct(soup, -8, -8, 20, 18);
+  ASSERT_EQ(r.models.size(), 1u);
+  const auto& m = r.models[0];
+  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
+  expect_valid(m);
+  const double v = 12 * 10 * 6 + 2.4 * 2.4 * 2;
+  EXPECT_NEAR(m.volume, v, 0.04 * v);
+  const auto d = model_distance(soup, r, m);
+  EXPECT_LT(d.a_to_b.rms, 0.12);
+  EXPECT_LT(d.b_to_a.rms, 0.12);
+  // tank top as its own roof polygon at 8 m
+  int tank_tops = 0;
+  for (std::size_t p = 0; p < m.polygons.size(); ++p) {
+    if (m.polygon_types[p] != "RoofSurface") continue;
+    double z = 0;
+    for (const Vec3& q : m.polygons[p]) z += q.z / double(m.polygons[p].size());
+    if (std::abs(z - 8) < 0.1) ++tank_tops;
+  }
+  EXPECT_EQ(tank_tops, 1);
+  // 4 outer walls + ground + tank top + 4 tank walls + the roof around the tank (2-4 pieces)
+  EXPECT_GE(m.polygons.size(), 12u);
+  EXPECT_LE(m.polygons.size(), 16u);
+}
+
+TEST(RoofDriven, LShapedFlatRoof) {
+  const std::vector<Block> bs{{0.1, 0.1, 14.1, 6.1, 7}, {0.1, 0.1, 6.1, 12.1, 7}};
+  const auto soup = height_field(-8, -8, 22, 20, kStep, [&](double x, double y) { return blocks(bs, x, y); });
+  const Result r = reconstruct(soup, -8, -8, 22, 20);
+  ASSERT_EQ(r.models.size(), 1u);
+  const auto& m = r.models[0];
+  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
+  expect_valid(m);
+  const double v = (14 * 6 + 6 * 6) * 7.0;
+  EXPECT_NEAR(m.volume, v, 0.04 * v);
+  const auto d = model_distance(soup, r, m);
+  EXPECT_LT(d.a_to_b.rms, 0.12);
+  EXPECT_LT(d.b_to_a.rms, 0.12);
+  EXPECT_EQ(m.polygons.size(), 8u);  // roof, 6 walls, ground
+}
+
+TEST(RoofDriven, GableRoof) {
+  // 12 x 8.4 m, eaves 4 m, ridge 7 m along x at y = 4.3.
+  const double y0 = 0.1, y1 = 8.5, ym = 4.3;
+  const auto h = [&](double x, double y) {
+    if (x < 0.1 || x > 12.1 || y < y0 || y > y1) return 0.0;
+    return 4 + 3 * (1 - std::abs(y - ym) / (ym - y0));
+  };
+  const auto soup = height_field(-8, -8, 20, 16, kStep, h);
+  const Result r = reconstruct(soup, -8, -8, 20, 16);
+  ASSERT_EQ(r.models.size(), 1u);
+  const auto& m = r.models[0];
+  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
+  expect_valid(m);
+  const double v = 12 * 8.4 * 4 + 0.5 * 8.4 * 3 * 12;
+  EXPECT_NEAR(m.volume, v, 0.04 * v);
+  const auto d = model_distance(soup, r, m);
+  EXPECT_LT(d.a_to_b.rms, 0.12);
+  EXPECT_LT(d.b_to_a.rms, 0.12);
+  EXPECT_EQ(m.polygons.size(), 7u);  // 2 roofs, 2 long walls, 2 gable pentagons, ground
+}
+
+namespace {
+void expect_attached(const owt::TriangleSoup& soup, const Result& r) {
+  ASSERT_GE(r.models.size(), 1u);
+  double volume = 0;
+  for (const auto& m : r.models) {
+    ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
+    expect_valid(m);
+    volume += m.volume;
+    const auto d = model_distance(soup, r, m);
+    EXPECT_LT(d.b_to_a.rms, 0.12);
+    // the shared wall of two models is hidden: no surface there
+    if (r.models.size() == 1) EXPECT_LT(d.a_to_b.rms, 0.12);
+  }
+  const double v = 10 * 8 * 6 + 8 * 8 * 9;
+  EXPECT_NEAR(volume, v, 0.04 * v);
+  // No two footprints (ground polygons) overlap: test points on a 5 cm grid.
+  std::vector<Ring2> fps;
+  for (const auto& m : r.models)
+    for (std::size_t p = 0; p < m.polygons.size(); ++p)
+      if (m.polygon_types[p] == "GroundSurface") {
+        Ring2 q;
+        for (const Vec3& c : m.polygons[p]) q.push_back({c.x, c.y});
+        fps.push_back(q);
+      }
+  ASSERT_EQ(fps.size(), r.models.size());
+  double overlap = 0;
+  for (double x = -1; x < 20; x += 0.05)
+    for (double y = -1; y < 10; y += 0.05) {
+      int in = 0;
+      for (const auto& f : fps) in += owt::lod_detail::point_in_ring(f, {x, y});
+      if (in > 1) overlap += 0.0025;
+    }
+  EXPECT_LT(overlap, 0.01) << "m² of overlapping footprints";
+  // Either two models or one with a step wall: the two heights are both there.
+  bool low = false, high = false;
+  for (const auto& m : r.models)
+    for (std::size_t p = 0; p < m.polygons.size(); ++p)
+      if (m.polygon_types[p] == "RoofSurface") {
+        low |= std::abs(m.polygons[p][0].z - 6) < 0.1;
+        high |= std::abs(m.polygons[p][0].z - 9) < 0.1;
+      }
+  EXPECT_TRUE(low && high);
+}
+}  // namespace
+
+// Two buildings sharing the wall x = 10.1: 6 m and 9 m high. The segmentation makes them one
+// instance (one model with a step wall); split into two instances by hand (the step wall and
+// everything east of it to the tall one) they give two models whose footprints do not overlap.
+TEST(RoofDriven, AttachedBuildingsDoNotOverlap) {
+  const std::vector<Block> bs{{0.1, 0.1, 10.1, 8.1, 6}, {10.1, 0.1, 18.1, 8.1, 9}};
+  const auto soup = height_field(-8, -8, 26, 16, kStep, [&](double x, double y) { return blocks(bs, x, y); });
+  Result r = reconstruct(soup, -8, -8, 26, 16);
+  expect_attached(soup, r);
+  if (r.seg.buildings != 1) return;
+  for (std::size_t f = 0; f < soup.num_faces(); ++f) {
+    if (r.seg.building[f] < 0) continue;
+    const double xc = (soup.corner(f, 0).x + soup.corner(f, 1).x + soup.corner(f, 2).x) / 3;
+    if (xc > 10.0) {
+      r.seg.building[f] = 1;
+      if (r.seg.segment[f] >= 0) r.seg.planes[std::size_t(r.seg.segment[f])].building = 1;
+    }
+  }
+  r.seg.buildings = 2;
+  owt::LodParams lp;
+  lp.stitch = false;
+  r.models = owt::build_models(soup, r.seg, lp);
+  ASSERT_EQ(r.models.size(), 2u);
+  for (const auto& m : r.models)
+    std::cout << "[roof-driven] split building " << m.id << ": " << owt::to_string(m.status) << ", "
+              << m.polygons.size() << " polygons, volume " << m.volume << "; " << m.reason << "\n";
+  expect_attached(soup, r);
+}
+
+// The mesh ends at x = 8 through a 12 m long building: partial, modelled for what is there.
+TEST(RoofDriven, BuildingCutByMeshEdgeIsPartial) {
+  const std::vector<Block> bs{{0.1, 0.1, 12.1, 8.1, 6}};
+  const auto soup = height_field(-8, -8, 8, 16, kStep, [&](double x, double y) { return blocks(bs, x, y); });
+  const Result r = reconstruct(soup, -8, -8, 8, 16);
+  ASSERT_EQ(r.models.size(), 1u);
+  const auto& m = r.models[0];
+  ASSERT_EQ(m.status, owt::ModelStatus::partial) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
+  expect_valid(m);
+  const double v = 7.9 * 8 * 6;
+  EXPECT_NEAR(m.volume, v, 0.05 * v);
+  const auto d = model_distance(soup, r, m);
+  EXPECT_LT(d.b_to_a.rms, 0.12);
+  EXPECT_LE(m.polygons.size(), 6u);
+  // With the stitching first the status is partial as well.
+  const Result s = reconstruct(soup, -8, -8, 8, 16, true);
+  ASSERT_EQ(s.models.size(), 1u);
+  EXPECT_EQ(s.models[0].status, owt::ModelStatus::partial) << s.models[0].reason;
+}
+
+// Aerial occlusion: the roof and only the south wall were captured.
+TEST(RoofDriven, WallsMostlyMissing) {
+  const std::vector<Block> bs{{0.1, 0.1, 12.1, 9.1, 6}};
+  const auto drop = [](const Vec3& a, const Vec3& b, const Vec3& c) {
+    const double dz = std::max({a.z, b.z, c.z}) - std::min({a.z, b.z, c.z});
+    const double yc = (a.y + b.y + c.y) / 3;
+    return dz > 1 && yc > 0.5;  // every wall strip except the one at y = 0.1
+  };
+  const auto soup = height_field(-8, -8, 20, 17, kStep, [&](double x, double y) { return blocks(bs, x, y); }, drop);
+  const Result r = reconstruct(soup, -8, -8, 20, 17);
+  ASSERT_GE(r.models.size(), 1u);
+  const auto& m = largest(r);
+  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
+  expect_valid(m);
+  const double v = 12 * 9 * 6;
+  EXPECT_NEAR(m.volume, v, 0.05 * v);
+  const auto d = model_distance(soup, r, m);
+  EXPECT_LT(d.b_to_a.rms, 0.12);
+  EXPECT_EQ(m.polygons.size(), 6u);
+}

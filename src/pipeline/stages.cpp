@@ -152,6 +152,9 @@ LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, cons
             if (p >= m.polygon_types.size() || m.polygon_types[p] != "GroundSurface") triangulate_polygon(m.polygons[p], visible);
           SymmetricDistance d = symmetric_distance(visible.triangles.empty() ? m.solid : visible, own, dp);
           b["distance_to_remeshed"] = {{"rms", d.a_to_b.rms}, {"p95", d.a_to_b.p95}, {"max", d.a_to_b.max}};
+          // The other way (remeshed surface of the building -> model): what the model misses.
+          // Walls the capture never saw (occluded, cut by its edge) count only in the first.
+          b["distance_from_remeshed"] = {{"rms", d.b_to_a.rms}, {"p95", d.b_to_a.p95}, {"max", d.b_to_a.max}};
         }
         b["polygons"] = m.polygons.size();
         b["faces"] = m.solid.num_faces();

@@ -3,6 +3,7 @@
 #include "lod/roof_partition.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <cmath>
@@ -619,17 +620,26 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     if (types[i] != "WallSurface") wall_line[i].c = NAN;
   // Walls in one vertical plane that share an edge are one polygon (a gable end under two
   // roof parts, a wall under roof parts split by a line).
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (std::size_t i = 0; i < polys.size() && !changed; ++i) {
-      if (std::isnan(wall_line[i].c) || polys[i].empty()) continue;
-      for (std::size_t j = i + 1; j < polys.size() && !changed; ++j) {
-        if (std::isnan(wall_line[j].c) || polys[j].empty()) continue;
-        const Line2 &a = wall_line[i], &b = wall_line[j];
-        if (std::abs(a.a - b.a) > 1e-9 || std::abs(a.b - b.b) > 1e-9 || std::abs(a.c - b.c) > 1e-6) continue;
-        if (merge_rings(polys[i], polys[j])) {
-          polys[j].clear();
-          changed = true;
+  std::map<std::array<long long, 3>, std::vector<std::size_t>> same_line;
+  for (std::size_t i = 0; i < polys.size(); ++i)
+    if (!std::isnan(wall_line[i].c))
+      same_line[{std::llround(wall_line[i].a * 1e6), std::llround(wall_line[i].b * 1e6), std::llround(wall_line[i].c * 1e3)}]
+          .push_back(i);
+  for (const auto& [key, idx] : same_line) {
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (std::size_t ii = 0; ii < idx.size() && !changed; ++ii) {
+        const std::size_t i = idx[ii];
+        if (polys[i].empty()) continue;
+        for (std::size_t jj = ii + 1; jj < idx.size() && !changed; ++jj) {
+          const std::size_t j = idx[jj];
+          if (polys[j].empty()) continue;
+          const Line2 &a = wall_line[i], &b = wall_line[j];
+          if (std::abs(a.a - b.a) > 1e-9 || std::abs(a.b - b.b) > 1e-9 || std::abs(a.c - b.c) > 1e-6) continue;
+          if (merge_rings(polys[i], polys[j])) {
+            polys[j].clear();
+            changed = true;
+          }
         }
       }
     }
@@ -644,34 +654,33 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
   }
   // Corners used by exactly two polygons, between the same two neighbours in both and on their
   // straight line, are dropped from both (the closed surface stays closed).
-  for (bool changed = true; changed;) {
-    changed = false;
-    std::vector<int> users(corners.size(), 0);
-    for (const auto& p : polys)
-      for (int c : p) ++users[std::size_t(c)];
-    for (std::size_t c = 0; c < corners.size() && !changed; ++c) {
-      if (users[c] != 2) continue;
-      std::vector<std::pair<std::size_t, std::size_t>> at;  // (polygon, position)
-      for (std::size_t i = 0; i < polys.size(); ++i)
-        for (std::size_t k = 0; k < polys[i].size(); ++k)
-          if (polys[i][k] == int(c)) at.push_back({i, k});
-      if (at.size() != 2 || at[0].first == at[1].first) continue;
-      bool ok = true;
-      std::pair<int, int> nb[2];
-      for (int q = 0; q < 2 && ok; ++q) {
-        const auto& p = polys[at[q].first];
-        if (p.size() <= 3) { ok = false; break; }
-        const int a = p[(at[q].second + p.size() - 1) % p.size()], b = p[(at[q].second + 1) % p.size()];
-        nb[q] = {std::min(a, b), std::max(a, b)};
-        const Vec3 da = corners[std::size_t(a)] - corners[c], db = corners[std::size_t(b)] - corners[c];
-        ok = norm(cross(da, db)) <= 1e-9 * norm(da) * norm(db) && dot(da, db) < 0;
+  {
+    std::vector<std::vector<std::size_t>> used_by(corners.size());
+    for (std::size_t i = 0; i < polys.size(); ++i)
+      for (int c : polys[i]) used_by[std::size_t(c)].push_back(i);
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (std::size_t c = 0; c < corners.size(); ++c) {
+        const auto& at = used_by[c];
+        if (at.size() != 2 || at[0] == at[1]) continue;
+        bool ok = true;
+        std::pair<int, int> nb[2];
+        std::size_t pos[2] = {0, 0};
+        for (int q = 0; q < 2 && ok; ++q) {
+          const auto& p = polys[at[q]];
+          if (p.size() <= 3) { ok = false; break; }
+          pos[q] = std::size_t(std::find(p.begin(), p.end(), int(c)) - p.begin());
+          if (pos[q] == p.size()) { ok = false; break; }
+          const int a = p[(pos[q] + p.size() - 1) % p.size()], b = p[(pos[q] + 1) % p.size()];
+          nb[q] = {std::min(a, b), std::max(a, b)};
+          const Vec3 da = corners[std::size_t(a)] - corners[c], db = corners[std::size_t(b)] - corners[c];
+          ok = norm(cross(da, db)) <= 1e-9 * norm(da) * norm(db) && dot(da, db) < 0;
+        }
+        if (!ok || nb[0] != nb[1]) continue;
+        for (int q = 0; q < 2; ++q) polys[at[q]].erase(polys[at[q]].begin() + std::ptrdiff_t(pos[q]));
+        used_by[c].clear();
+        changed = true;
       }
-      if (!ok || nb[0] != nb[1]) continue;
-      for (int q = 0; q < 2; ++q) {
-        auto& p = polys[at[q].first];
-        p.erase(std::find(p.begin(), p.end(), int(c)));
-      }
-      changed = true;
     }
   }
   // Every corner within the building's box (grown by bbox_tolerance).

@@ -84,27 +84,51 @@ Partition partition_footprint(const Ring2& fp, const std::vector<Line2>& lines) 
     if (inserted) part.vertices.push_back({CGAL::to_double(v->point().x()), CGAL::to_double(v->point().y())});
     return it->second;
   };
+  // Inside faces, exactly: a halfedge on a footprint segment running in the segment's
+  // direction has the inside on its left (the footprint is counter-clockwise); the other faces
+  // inherit their neighbour's side across edges that are not on the footprint.
+  std::vector<K::Segment_2> fsegs;
+  for (std::size_t i = 0; i < fp.size(); ++i) {
+    const P2 a = fp[i], b = fp[(i + 1) % fp.size()];
+    if (a.x == b.x && a.y == b.y) continue;
+    fsegs.emplace_back(Point(a.x, a.y), Point(b.x, b.y));
+  }
+  const bool ccw = ring_area(fp) > 0;
+  std::unordered_map<const void*, int> side;  // face -> 1 inside, 0 outside
+  std::unordered_map<const void*, char> on_fp;  // halfedge on the footprint
+  std::vector<Arr::Face_const_handle> queue;
+  for (auto h = arr.halfedges_begin(); h != arr.halfedges_end(); ++h) {
+    for (const auto& sg : fsegs) {
+      if (!sg.has_on(h->source()->point()) || !sg.has_on(h->target()->point())) continue;
+      on_fp[&*h] = 1;
+      const bool same = CGAL::compare_xy(h->source()->point(), h->target()->point()) ==
+                        CGAL::compare_xy(sg.source(), sg.target());
+      const int in = (same == ccw) ? 1 : 0;
+      if (side.emplace(&*h->face(), in).second) queue.push_back(h->face());
+      break;
+    }
+  }
+  for (std::size_t q = 0; q < queue.size(); ++q) {
+    const auto f = queue[q];
+    const int in = side[&*f];
+    const auto visit = [&](Arr::Ccb_halfedge_const_circulator c) {
+      const auto first = c;
+      do {
+        if (!on_fp.count(&*c) && side.emplace(&*c->twin()->face(), in).second) queue.push_back(c->twin()->face());
+      } while (++c != first);
+    };
+    if (!f->is_unbounded()) visit(f->outer_ccb());
+    for (auto hole = f->inner_ccbs_begin(); hole != f->inner_ccbs_end(); ++hole) visit(*hole);
+  }
   for (auto f = arr.faces_begin(); f != arr.faces_end(); ++f) {
     if (f->is_unbounded() || f->is_fictitious()) continue;
+    auto it = side.find(&*f);
+    if (it == side.end() || it->second != 1) continue;
+    if (f->number_of_inner_ccbs() > 0) throw std::runtime_error("a footprint cell has a hole");
     std::vector<int> ring;
     auto c = f->outer_ccb();
     const auto first = c;
     do { ring.push_back(vertex(c->source())); } while (++c != first);
-    // An interior point: the centroid of the largest ear-free triangle fan piece is not needed;
-    // faces inside the footprint are convex pieces of line cells cut by footprint edges, so test
-    // the centroid of the triangle at the most convex corner, shrunk towards the ring's centroid.
-    Ring2 r;
-    for (int v : ring) r.push_back(part.vertices[v]);
-    const double area = ring_area(r);
-    if (!(area > 1e-10)) continue;
-    P2 inside{NAN, NAN};
-    for (std::size_t i = 0; i < r.size() && std::isnan(inside.x); ++i) {
-      const P2 a = r[(i + r.size() - 1) % r.size()], b = r[i], d = r[(i + 1) % r.size()];
-      if (cross2(b - a, d - b) <= 0) continue;
-      const P2 cand = (1.0 / 3.0) * (a + b + d);
-      if (point_in_ring(r, cand)) inside = cand;
-    }
-    if (std::isnan(inside.x) || !point_in_ring(fp, inside)) continue;
     fid.emplace(&*f, int(part.cells.size()));
     part.cells.push_back(std::move(ring));
   }

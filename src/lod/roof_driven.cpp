@@ -536,6 +536,34 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
   // --- heights, columns and polygons ---
   std::map<int, std::vector<double>> column;
   const auto zof = [&](int gi, int v) { return cand[std::size_t(ring_label[gi])].h.z(part.vertices[v]); };
+  // Where the planes of two neighbouring roof polygons cross inside their shared edge (their
+  // intersection line was not a partition line: supports far from it, or the line budget), the
+  // edge is split at the crossing, in both polygons: the step wall changes side there.
+  {
+    std::map<uint64_t, int> eg;
+    for (int gi : alive)
+      for (std::size_t i = 0; i < rings[gi].size(); ++i) eg[dkey(rings[gi][i], rings[gi][(i + 1) % rings[gi].size()])] = gi;
+    for (int gi : alive) {
+      for (std::size_t i = 0; i < rings[gi].size(); ++i) {
+        const int u = rings[gi][i], v = rings[gi][(i + 1) % rings[gi].size()];
+        auto it = eg.find(dkey(v, u));
+        if (it == eg.end() || it->second == gi) continue;
+        const int hi = it->second;
+        const double du = zof(gi, u) - zof(hi, u), dv = zof(gi, v) - zof(hi, v);
+        if (!((du > 1e-4 && dv < -1e-4) || (du < -1e-4 && dv > 1e-4))) continue;
+        const double t = du / (du - dv);
+        const int x = int(part.vertices.size());
+        part.vertices.push_back(part.vertices[u] + t * (part.vertices[v] - part.vertices[u]));
+        rings[gi].insert(rings[gi].begin() + std::ptrdiff_t(i + 1), x);
+        auto& hr = rings[hi];
+        for (std::size_t k = 0; k < hr.size(); ++k)
+          if (hr[k] == v && hr[(k + 1) % hr.size()] == u) { hr.insert(hr.begin() + std::ptrdiff_t(k + 1), x); break; }
+        eg.erase(dkey(u, v));
+        eg.erase(dkey(v, u));
+        eg[dkey(u, x)] = gi; eg[dkey(x, v)] = gi; eg[dkey(v, x)] = hi; eg[dkey(x, u)] = hi;
+      }
+    }
+  }
   for (int gi : alive)
     for (int v : rings[gi]) column[v].push_back(zof(gi, v));
   for (int v : outer) column[v].push_back(ground_z);

@@ -34,7 +34,7 @@ struct RunParams {
 /// What a run produced.
 struct RunOutcome {
   RunReport report;  ///< also written as <output_dir>/report.json
-  std::size_t buildings = 0, ok = 0, fallback = 0, failed = 0;
+  std::size_t buildings = 0, ok = 0, partial = 0, fallback = 0, failed = 0;
   /// CONTRACT.md's exit code: 0 when every building has a model, 3 when some failed.
   int exit_code() const { return failed > 0 ? 3 : 0; }
 };

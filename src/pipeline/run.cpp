@@ -130,6 +130,7 @@ RunOutcome run_pipeline(const RunParams& given) {
       lod_stage(surface, source, georef, params.lod, params.texture, extras.dump(), out_path, report);
   outcome.buildings = lod.models.size();
   outcome.ok = lod.ok;
+  outcome.partial = lod.partial;
   outcome.fallback = lod.fallback;
   outcome.failed = lod.failed;
   report.extra["source_ray_caster_builds"] = source.caster_builds();

@@ -145,8 +145,8 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
   nlohmann::json buildings = nlohmann::json::array();
   std::size_t polygons = 0;
   for (BuildingModel& m : res.models) {
-    nlohmann::json b = {{"id", m.id}, {"status", m.status}, {"reason", m.reason}};
-    if (m.status != "failed") {
+    nlohmann::json b = {{"id", m.id}, {"status", to_string(m.status)}, {"method", to_string(m.method)}, {"reason", m.reason}};
+    if (m.status != ModelStatus::failed) {
       try {
         // Texture: an atlas of the model's own faces, baked from the original photo texture.
         TexturedMesh tm = texture_model(m, source, texture);
@@ -164,6 +164,9 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
             if (p >= m.polygon_types.size() || m.polygon_types[p] != "GroundSurface") triangulate_polygon(m.polygons[p], visible);
           SymmetricDistance d = symmetric_distance(visible.triangles.empty() ? m.solid : visible, own, dp);
           b["distance_to_remeshed"] = {{"rms", d.a_to_b.rms}, {"p95", d.a_to_b.p95}, {"max", d.a_to_b.max}};
+          // The other way (remeshed surface of the building -> model): what the model misses.
+          // Walls the capture never saw (occluded, cut by its edge) count only in the first.
+          b["distance_from_remeshed"] = {{"rms", d.b_to_a.rms}, {"p95", d.b_to_a.p95}, {"max", d.b_to_a.max}};
         }
         b["polygons"] = m.polygons.size();
         b["faces"] = m.solid.num_faces();
@@ -171,25 +174,28 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
         b["texture_coverage"] = tm.bake.coverage();
         polygons += m.polygons.size();
       } catch (const std::exception& e) {
-        m.status = "failed";
+        m.status = ModelStatus::failed;
         m.reason = std::string("texture/write: ") + e.what();
-        b["status"] = m.status;
+        b["status"] = to_string(m.status);
         b["reason"] = m.reason;
       }
     }
-    if (m.status == "ok") ++res.ok;
-    else if (m.status == "fallback") ++res.fallback;
+    if (m.status == ModelStatus::ok) ++res.ok;
+    else if (m.status == ModelStatus::partial) ++res.partial;
+    else if (m.status == ModelStatus::fallback) ++res.fallback;
     else ++res.failed;
-    if (m.status != "ok") timer.report().warnings.push_back("building " + std::to_string(m.id) + ": " + m.status + " (" + m.reason + ")");
+    if (m.status != ModelStatus::ok)
+      timer.report().warnings.push_back("building " + std::to_string(m.id) + ": " + to_string(m.status) + " (" + m.reason + ")");
     buildings.push_back(b);
   }
   write_cityjson(out("buildings.city.json"), res.models, georef);
   for (const std::string& w : timer.report().warnings) log_warning(w);
-  timer.report().counts = {{"buildings", res.models.size()}, {"ok", res.ok}, {"fallback", res.fallback},
+  timer.report().counts = {{"buildings", res.models.size()}, {"ok", res.ok}, {"partial", res.partial}, {"fallback", res.fallback},
                            {"failed", res.failed}, {"polygons", polygons}};
   report.extra["buildings"] = buildings;
   report.stages.push_back(timer.finish());
-  log_info("lod: " + std::to_string(res.ok) + " ok, " + std::to_string(res.fallback) + " fallback, " +
+  log_info("lod: " + std::to_string(res.ok) + " ok, " + std::to_string(res.partial) + " partial, " +
+           std::to_string(res.fallback) + " fallback, " +
            std::to_string(res.failed) + " failed");
   return res;
 }

@@ -6,6 +6,7 @@
 #include <owt/diagnose.hpp>
 #include <owt/error.hpp>
 #include <owt/lod.hpp>
+#include <owt/union_find.hpp>
 #include <owt/mesh.hpp>
 #include <owt/polygon.hpp>
 
@@ -195,12 +196,7 @@ std::string lod_detail::assemble(BuildingModel& m, const std::vector<Vec3>& corn
 namespace {
 using lod_detail::assemble;
 
-struct UnionFind {
-  std::vector<int> p;
-  explicit UnionFind(std::size_t n) : p(n) { std::iota(p.begin(), p.end(), 0); }
-  int find(int x) { while (p[x] != x) x = p[x] = p[p[x]]; return x; }
-  void unite(int a, int b) { a = find(a); b = find(b); if (a != b) p[std::max(a, b)] = std::min(a, b); }
-};
+using UnionFind = owt::UnionFind<int>;
 
 /// The floor height of building b: the ground_quantile of the heights of its edges against
 /// ground faces (against anything outside the building when none); *seam_median their median.

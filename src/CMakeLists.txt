@@ -5,6 +5,7 @@ file(GLOB OWT_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/remesh/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/simplify/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/segment/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/texture/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/lod/*.cpp
@@ -22,3 +23,5 @@ target_link_libraries(owt
 # CGAL's target adds -frounding-math (which keeps GCC from if-converting float min/max) to every
 # source; the remesh distance kernels do not use CGAL and need those loops vectorized.
 set_source_files_properties(remesh/sign.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")
+# The simplify stage uses OpenMesh's Decimater (OpenMeshTools).
+target_link_libraries(owt PRIVATE OpenMeshTools)

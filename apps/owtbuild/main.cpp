@@ -127,6 +127,17 @@ int main(int argc, char** argv) {
   rem->add_option("--aoi", rem_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
   add_common(rem, common);
 
+  // simplify
+  auto* simp = app.add_subcommand("simplify", "bounded-error, crease-preserving simplification of a remeshed mesh");
+  owt::SimplifyParams simplify_params;
+  std::string simp_input, simp_out;
+  simp->add_option("mesh", simp_input, "manifold mesh (e.g. remeshed .ply)")->required();
+  simp->add_option("-o,--output", simp_out, "output .ply")->required();
+  simp->add_option("--max-error", simplify_params.max_error,
+                   "largest both-way distance to the input in metres (default: half the voxel, 0.025)")
+      ->check(CLI::NonNegativeNumber);
+  add_common(simp, common);
+
   // segment
   auto* seg = app.add_subcommand("segment", "ground / plane / building segmentation of a remeshed mesh");
   owt::SegmentParams segment_params;
@@ -229,6 +240,15 @@ int main(int argc, char** argv) {
       owt::SurfaceMesh mesh = owt::remesh_stage(in.soup, remesh_params, report);
       owt::write_ply(rem_out, owt::soup_from_mesh(mesh));
       owt::log_info("remesh: wrote " + rem_out);
+      return 0;
+    }
+    simplify_params.threads = common.threads;
+    if (*simp) {
+      owt::RunReport report;
+      owt::Ingested in = owt::ingest_stage(simp_input, owt::IngestParams{}, report);
+      owt::SurfaceMesh mesh = owt::simplify_stage(owt::mesh_from_soup(in.soup), simplify_params, report);
+      owt::write_ply(simp_out, owt::soup_from_mesh(mesh));
+      owt::log_info("simplify: wrote " + simp_out);
       return 0;
     }
     segment_params.threads = common.threads;

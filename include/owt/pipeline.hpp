@@ -6,6 +6,7 @@
 #include <owt/lod.hpp>
 #include <owt/remesh.hpp>
 #include <owt/segment.hpp>
+#include <owt/simplify.hpp>
 #include <owt/texture.hpp>
 #include <owt/report.hpp>
 
@@ -26,6 +27,10 @@ Ingested ingest_stage(const std::string& input, const IngestParams& params, RunR
 
 /// Remesh as a reported stage ("remesh"): the counts of RemeshResult, warnings, timing.
 SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, RunReport& report);
+
+/// Simplification as a reported stage ("simplify", src/pipeline/simplify_stage.cpp): faces
+/// before/after, both-way distance dense <-> simplified (max and RMS, sampled), timing.
+SurfaceMesh simplify_stage(const SurfaceMesh& dense, const SimplifyParams& params, RunReport& report);
 
 /// Segmentation as a reported stage ("segment"); `bare_earth_path` empty = estimated.
 Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_earth_path, const SegmentParams& params,

@@ -6,5 +6,5 @@ foreach(src ${OWT_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE owt benchmark::benchmark)
 endforeach()
 # The simplify library comparison calls CGAL's Surface_mesh_simplification directly.
-target_link_libraries(bench_simplify_libs PRIVATE CGAL::CGAL)
+target_link_libraries(bench_simplify_libs PRIVATE CGAL::CGAL Eigen3::Eigen)
 target_compile_definitions(bench_simplify_libs PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK)

@@ -7,6 +7,7 @@
 //     error one way, compare size), unless --no-envelope.
 // Prints wall time, faces and the both-way sampled distance (max / RMS) of each.
 //   bench_simplify_libs dense.ply [max_error=0.025] [threads=2] [--no-envelope]
+//   bench_simplify_libs --distance dense.ply other.ply   (both-way distance only)
 #include <owt/eval.hpp>
 #include <owt/io.hpp>
 #include <owt/mesh.hpp>
@@ -72,6 +73,12 @@ void report(const char* name, double seconds, const owt::TriangleSoup& dense, co
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 4 && std::strcmp(argv[1], "--distance") == 0) {  // both-way distance of two meshes
+    owt::IngestParams ip;
+    const owt::TriangleSoup a = owt::read_input(argv[2], ip).soup, b = owt::read_input(argv[3], ip).soup;
+    report(argv[3], 0.0, a, b, 2);
+    return 0;
+  }
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench_simplify_libs dense.ply [max_error] [threads] [--no-envelope]\n");
     return 1;

@@ -167,6 +167,12 @@ int main(int argc, char** argv) {
   run->add_option("-o,--output", run_out, "output folder")->required();
   run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
   add_remesh_flags(run);
+  bool run_keep_dense = false, run_no_simplify = false;
+  run->add_option("--max-error", simplify_params.max_error,
+                  "simplification bound in metres, both ways (default: half the voxel)")
+      ->check(CLI::NonNegativeNumber);
+  run->add_flag("--keep-dense", run_keep_dense, "also write the dense remesh as remeshed_dense.ply");
+  run->add_flag("--no-simplify", run_no_simplify, "run every stage on the dense remesh");
   add_segment_flags(run);
   add_texture_flags(run);
   add_common(run, common);
@@ -238,6 +244,7 @@ int main(int argc, char** argv) {
     if (*simp) {
       owt::RunReport report;
       owt::Ingested in = owt::ingest_stage(simp_input, owt::IngestParams{}, report);
+      simplify_params.voxel_size = remesh_params.voxel_size;
       owt::SurfaceMesh mesh = owt::simplify_stage(owt::mesh_from_soup(in.soup), simplify_params, report);
       owt::write_ply(simp_out, owt::soup_from_mesh(mesh));
       owt::log_info("simplify: wrote " + simp_out);
@@ -272,6 +279,9 @@ int main(int argc, char** argv) {
       rp.output_dir = run_out;
       rp.ingest = ingest_params(run_aoi, common.threads);
       rp.remesh = remesh_params;
+      rp.simplify = simplify_params;
+      rp.simplify_enabled = !run_no_simplify;
+      rp.keep_dense = run_keep_dense;
       rp.bare_earth = bare_earth;
       rp.segment = segment_params;
       rp.texture = texture_params;

@@ -8,6 +8,7 @@
 #include <owt/remesh.hpp>
 #include <owt/report.hpp>
 #include <owt/segment.hpp>
+#include <owt/simplify.hpp>
 #include <owt/texture.hpp>
 
 #include <nlohmann/json.hpp>
@@ -24,6 +25,11 @@ struct RunParams {
   std::string output_dir;  ///< the run's output folder (staged, moved into place at the end)
   IngestParams ingest;     ///< AOI crop, texture header checks
   RemeshParams remesh;
+  /// Simplification right after the remesh; every later stage runs on the simplified mesh.
+  /// max_error 0 = half the remesh voxel.
+  SimplifyParams simplify;
+  bool simplify_enabled = true;  ///< false = later stages run on the dense remesh
+  bool keep_dense = false;       ///< also write the dense remesh as remeshed_dense.ply
   std::string bare_earth;  ///< bare-earth mesh or GeoTIFF; empty = estimated from the mesh
   SegmentParams segment;
   TextureParams texture;   ///< the retextured patch and the model atlases (texel size, page size)

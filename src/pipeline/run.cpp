@@ -21,6 +21,8 @@ namespace {
 /// Copies the run-wide thread count into every stage's parameters.
 RunParams with_threads(RunParams p) {
   p.ingest.threads = p.remesh.threads = p.segment.threads = p.texture.threads = p.threads;
+  p.simplify.threads = p.threads;
+  p.simplify.voxel_size = p.remesh.voxel_size;
   return p;
 }
 
@@ -54,6 +56,13 @@ nlohmann::json run_parameters_json(const RunParams& p) {
             {"outlier_angle_deg", r.outlier_angle_deg},
             {"keep_components_above", r.keep_components_above},
             {"max_memory_bytes", r.max_memory_bytes}}},
+          {"simplify",
+           {{"enabled", p.simplify_enabled},
+            {"max_error", p.simplify.max_error > 0 ? p.simplify.max_error : 0.5 * r.voxel_size},
+            {"min_angle_deg", p.simplify.min_angle_deg},
+            {"max_normal_change_deg", p.simplify.max_normal_change_deg},
+            {"crease_angle_deg", p.simplify.crease_angle_deg},
+            {"keep_dense", p.keep_dense}}},
           {"segment",
            {{"bare_earth", p.bare_earth.empty() ? std::string("estimated") : p.bare_earth},
             {"refine", to_string(s.refine)},
@@ -96,7 +105,15 @@ RunOutcome run_pipeline(const RunParams& given) {
 
   Ingested in = ingest_stage(params.input, params.ingest, report);
   diagnose_stage(in, params.threads, report);
-  const TriangleSoup remeshed = soup_from_mesh(remesh_stage(in.soup, params.remesh, report));
+  // The dense remesh is simplified at once; `remeshed` (remeshed.ply) is the simplified mesh and
+  // the dense one is kept only when asked for (remeshed_dense.ply).
+  TriangleSoup dense_kept;
+  const TriangleSoup remeshed = [&] {
+    SurfaceMesh dense = remesh_stage(in.soup, params.remesh, report);
+    if (params.keep_dense || !params.simplify_enabled) dense_kept = soup_from_mesh(dense);
+    if (!params.simplify_enabled) return std::move(dense_kept);
+    return soup_from_mesh(simplify_stage(dense, params.simplify, report));
+  }();
   const Segmentation segmentation = segment_stage(remeshed, params.bare_earth, params.segment, report);
   // One Source for every stage that reads the input: textures decoded once, one ray caster.
   const Georef georef = in.georef;
@@ -112,6 +129,8 @@ RunOutcome run_pipeline(const RunParams& given) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   timed("remeshed_ply", [&] { write_ply(out.path("remeshed.ply"), remeshed); });
+  if (params.keep_dense && params.simplify_enabled)
+    timed("remeshed_dense_ply", [&] { write_ply(out.path("remeshed_dense.ply"), dense_kept); });
   timed("segmented_ply", [&] { write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation); });
   const nlohmann::json extras = georeference_extras(georef);
   if (!extras.empty()) report.extra["georeference"] = extras;

@@ -289,14 +289,15 @@ class LazyDecimater {
       }
     }
     // simplified -> current surface: the centroid and edge midpoints of every new face within
-    // tol of the faces they replace (no face spans a gap, a notch or a fold)
+    // half the bound of the faces they replace (no face spans a gap, a notch or a fold). Half,
+    // because the current surface itself is only near the dense one: the steps add up.
     for (const auto& t : new_) {
       const Point probes[4] = {(t[0] + t[1] + t[2]) / 3.0, (t[0] + t[1]) * 0.5, (t[1] + t[2]) * 0.5,
                                (t[2] + t[0]) * 0.5};
       for (const Point& q : probes) {
         bool ok = false;
         for (const auto& o : old_)
-          if (dist2_point_triangle(q, o[0], o[1], o[2]) <= tol2_) {
+          if (dist2_point_triangle(q, o[0], o[1], o[2]) <= 0.25 * tol2_) {
             ok = true;
             break;
           }

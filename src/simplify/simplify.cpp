@@ -111,6 +111,9 @@ using Quadric = OpenMesh::Geometry::QuadricT<double>;
 class LazyDecimater {
  public:
   LazyDecimater(Mesh& m, const SimplifyParams& p, double tol) : m_(m), p_(p), tol_(tol), tol2_(tol * tol) {
+    // RMS bound of the dense vertices: a fifth of the distance bound (the 5 mm RMS at the
+    // default 25 mm).
+    rms2_ = 0.04 * tol * tol;
     cos_normal_ = std::cos(p.max_normal_change_deg * M_PI / 180.0);
     cos_angle_ = p.min_angle_deg > 0 ? std::cos(p.min_angle_deg * M_PI / 180.0) : 1.0;
     m_.add_property(points_);
@@ -271,11 +274,28 @@ class LazyDecimater {
     }
     // dense -> simplified: every carried point and p0 within tol of a new face (the point's own
     // face first: it usually still holds it)
+    // Each point's squared distance (to the first new face within the bound, an upper bound of
+    // its distance to the new surface) is summed: the RMS over the points of the ring is bounded
+    // too, so the RMS over all dense vertices is.
+    double sum2 = 0;
+    std::size_t count = 0;
     auto near_new = [&](const Point& q, std::size_t first) {
-      if (first < new_.size() && dist2_point_triangle(q, new_[first][0], new_[first][1], new_[first][2]) <= tol2_)
-        return true;
-      for (std::size_t i = 0; i < new_.size(); ++i)
-        if (i != first && dist2_point_triangle(q, new_[i][0], new_[i][1], new_[i][2]) <= tol2_) return true;
+      ++count;
+      if (first < new_.size()) {
+        const double d = dist2_point_triangle(q, new_[first][0], new_[first][1], new_[first][2]);
+        if (d <= tol2_) {
+          sum2 += d;
+          return true;
+        }
+      }
+      for (std::size_t i = 0; i < new_.size(); ++i) {
+        if (i == first) continue;
+        const double d = dist2_point_triangle(q, new_[i][0], new_[i][1], new_[i][2]);
+        if (d <= tol2_) {
+          sum2 += d;
+          return true;
+        }
+      }
       return false;
     };
     if (!near_new(ci.p0, 0)) return false;
@@ -288,6 +308,7 @@ class LazyDecimater {
         if (!(f == ci.fl || f == ci.fr)) ++i;
       }
     }
+    if (sum2 > rms2_ * double(count)) return false;
     // simplified -> current surface: the centroid and edge midpoints of every new face within
     // half the bound of the faces they replace (no face spans a gap, a notch or a fold). Half,
     // because the current surface itself is only near the dense one: the steps add up.
@@ -349,7 +370,7 @@ class LazyDecimater {
 
   Mesh& m_;
   const SimplifyParams& p_;
-  double tol_, tol2_, cos_normal_, cos_angle_;
+  double tol_, tol2_, rms2_ = 0, cos_normal_, cos_angle_;
   OpenMesh::FPropHandleT<Points> points_;
   OpenMesh::VPropHandleT<Quadric> quadric_;
   OpenMesh::VPropHandleT<uint32_t> version_;
@@ -473,6 +494,11 @@ SimplifyResult simplify(const SurfaceMesh& dense, const SimplifyParams& params) 
     r.seconds_blocks = 0;
     t0 = Clock::now();
     decimate(work, params, r.max_error, nullptr, carried);
+    // A second pass with fresh quadrics (from the simplified faces) and no remembered refusals,
+    // as the block scheme's final pass has: the greedy order of the first pass leaves collapses
+    // that are legal now.
+    std::vector<Points> seed = std::move(carried);
+    decimate(work, params, r.max_error, &seed, carried);
     r.seconds_final = seconds_since(t0);
   } else {
     // First pass: each block on its own, its border vertices (shared with another block) locked.

@@ -106,7 +106,8 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
     EXPECT_GE(s["seconds"].get<double>(), 0.0);
     EXPECT_GT(s["peak_memory_mb"].get<double>(), 0.0);
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "segment", "texture", "write", "plane_atlas", "lod"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "simplify", "segment", "texture", "write",
+                                              "plane_atlas", "lod"}));
   // segmented.ply: the same mesh with the three int face properties of the contract.
   owt::PlyMesh seg = owt::read_ply((out / "segmented.ply").string(), nullptr);
   ASSERT_EQ(seg.soup.num_faces(), m.soup.num_faces());
@@ -116,11 +117,11 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
   std::size_t building_faces = 0;
   for (int32_t l : seg.face_int_properties[0].second) building_faces += l == 1;
   EXPECT_GT(building_faces, 0u);
-  EXPECT_GE(rep["stages"][3]["counts"]["buildings"].get<int>(), 1);
+  EXPECT_GE(rep["stages"][4]["counts"]["buildings"].get<int>(), 1);
   // Textured outputs and one artist atlas per building.
   EXPECT_TRUE(fs::exists(out / "textured.obj"));
   EXPECT_TRUE(fs::exists(out / "textured.glb"));
-  EXPECT_GE(rep["stages"][4]["counts"]["coverage"].get<double>(), 0.95);
+  EXPECT_GE(rep["stages"][5]["counts"]["coverage"].get<double>(), 0.95);
   EXPECT_TRUE(fs::exists(out / "buildings/0/planes.png"));
   std::ifstream pj(out / "buildings/0/planes.json");
   nlohmann::json planes = nlohmann::json::parse(pj);
@@ -154,7 +155,7 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
   ASSERT_TRUE(b.contains("texture") && b["texture"].is_object()) << b.dump();
   EXPECT_GE(b["texture"]["psnr_db"].get<double>(), 15.0) << b.dump();
   EXPECT_GE(b["texture"]["coverage"].get<double>(), 0.7) << b.dump();
-  EXPECT_EQ(rep["stages"][2]["counts"]["faces"].get<std::size_t>(), m.soup.num_faces());
+  EXPECT_EQ(rep["stages"][3]["counts"]["faces_after"].get<std::size_t>(), m.soup.num_faces());  // simplified
   EXPECT_EQ(rep["georeference"]["srs"], "EPSG:32633");
   for (auto& e : fs::directory_iterator(out))  // no staging left behind
     EXPECT_EQ(e.path().filename().string().find(".staging"), std::string::npos) << e.path();

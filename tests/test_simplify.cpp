@@ -334,14 +334,16 @@ TEST_F(HouseTest, BoundsHoldAndCreasesStaySharp) {
               c.simple.triangles.size());
 }
 
-TEST_F(HouseTest, TighterBoundKeepsMoreFaces) {
+TEST_F(HouseTest, BoundsHoldAtTightAndLooseBounds) {
+  // Both runs assert their own bound in simplify_and_check. The face counts are printed, not
+  // compared: the greedy order is not monotone in the bound on this scene (docs/simplify.md).
   owt::SimplifyParams p;
-  p.threads = 1;
+  p.threads = 2;
+  p.block_faces = 20000;
   p.max_error = 0.005;
-  Checked tight = simplify_and_check(*dense_, p, "house 5 mm");
+  simplify_and_check(*dense_, p, "house 5 mm");
   p.max_error = 0.05;
-  Checked loose = simplify_and_check(*dense_, p, "house 50 mm");
-  EXPECT_GT(tight.simple.triangles.size(), loose.simple.triangles.size());
+  simplify_and_check(*dense_, p, "house 50 mm");
 }
 
 TEST(Simplify, CurvedSphereKeepsWhatTheBoundNeeds) {

@@ -10,15 +10,18 @@ file(GLOB OWT_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/lod/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/synth/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/output/*.cpp)
 add_library(owt STATIC ${OWT_SOURCES})
+# OpenSceneGraph (OpenFlight output, headers in /usr/include) only in output/openflight.cpp.
+find_package(OpenSceneGraph REQUIRED COMPONENTS osgDB)
 target_include_directories(owt PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} /usr/include/stb)
 target_compile_options(owt PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_compile_definitions(owt PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK)
 target_link_libraries(owt
   PUBLIC TBB::tbb Threads::Threads OpenMeshCore
   PRIVATE OpenVDB::openvdb CGAL::CGAL Eigen3::Eigen embree ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF
-          nlohmann_json::nlohmann_json pugixml::pugixml PkgConfig::OIIO)
+          nlohmann_json::nlohmann_json pugixml::pugixml PkgConfig::OIIO ${OPENSCENEGRAPH_LIBRARIES})
 # CGAL's target adds -frounding-math (which keeps GCC from if-converting float min/max) to every
 # source; the remesh distance kernels do not use CGAL and need those loops vectorized.
 set_source_files_properties(remesh/sign.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")

@@ -10,3 +10,7 @@ target_compile_definitions(owt_tests PRIVATE
   OWT_BINARY="$<TARGET_FILE:owtbuild>")
 add_dependencies(owt_tests owtbuild)
 gtest_discover_tests(owt_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The viewer outputs in headless Chromium: report.html and tiles/tileset.json of the sample run.
+add_test(NAME browser_outputs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh $<TARGET_FILE:owtbuild>
+         ${CMAKE_BINARY_DIR}/browser-sample)
+set_tests_properties(browser_outputs PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -7,6 +7,7 @@
 #include <owt/io.hpp>
 #include <owt/log.hpp>
 #include <owt/output.hpp>
+#include <owt/outputs.hpp>
 #include <owt/pipeline.hpp>
 #include <owt/process.hpp>
 #include <owt/remesh.hpp>
@@ -163,6 +164,8 @@ int main(int argc, char** argv) {
   run->add_option("input", run_input, "production folder, metadata.xml or mesh file")->required();
   run->add_option("-o,--output", run_out, "output folder")->required();
   run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  std::string run_formats = "all";
+  run->add_option("--formats", run_formats, "outputs to write: glb,obj,cityjson,3dtiles,flt,html (default: all)");
   add_remesh_flags(run);
   add_segment_flags(run);
   add_texture_flags(run);
@@ -254,6 +257,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*run) {
+      const owt::OutputFormats formats = owt::parse_formats(run_formats);
       owt::RunReport report;
       report.command = "run";
       report.parameters = {{"input", run_input},
@@ -265,7 +269,8 @@ int main(int argc, char** argv) {
                            {"bare_earth", bare_earth},
                            {"refine", refine},
                            {"texel", texture_params.texel_size},
-                           {"page_size", texture_params.page_size}};
+                           {"page_size", texture_params.page_size},
+                           {"formats", owt::formats_string(formats)}};
       const owt::IngestParams ip = ingest_params(run_aoi, common.threads);
       owt::Ingested in = owt::ingest_stage(run_input, ip, report);
       {
@@ -311,6 +316,8 @@ int main(int argc, char** argv) {
       owt::plane_atlas_stage(remeshed, segmentation, in.soup, source_textures, pap, out_path, report);
       owt::LodStageResult lod = owt::lod_stage(remeshed, segmentation, in.soup, source_textures, in.georef,
                                                owt::LodParams{}, texture_params, extras.dump(), out_path, report);
+      owt::write_viewer_outputs(formats, in.georef, lod.models, &textured, in.soup, source_textures, out.staging_dir(),
+                                out_path, common.threads, report);
       write_json_file(out.path("report.json"), report.to_json());
       out.commit();
       owt::log_info("run: wrote " + run_out +

@@ -54,4 +54,12 @@ void remove_unselected_outputs(const std::string& dir, const OutputFormats& form
 void html_stage(const nlohmann::json& report_json, const TriangleSoup& source, const std::vector<Image>& source_textures,
                 const PictureParams& params, const OutPath& out, RunReport& report);
 
+/// Every viewer output of a run for `formats`, after the lod stage wrote the models (`models`,
+/// report.extra["buildings"]) into the staging folder `staging_dir` (paths through `out`):
+/// tiles_stage, openflight_stage, html_stage (for the report as it is at that point), then
+/// remove_unselected_outputs. `threads` as elsewhere (0 = all cores).
+void write_viewer_outputs(const OutputFormats& formats, const Georef& georef, const std::vector<BuildingModel>& models,
+                          TexturedMesh* textured, const TriangleSoup& source, const std::vector<Image>& source_textures,
+                          const std::string& staging_dir, const OutPath& out, int threads, RunReport& report);
+
 }  // namespace owt

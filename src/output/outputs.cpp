@@ -207,4 +207,23 @@ void html_stage(const nlohmann::json& report_json, const TriangleSoup& source, c
   report.stages.push_back(timer.finish());
 }
 
+void write_viewer_outputs(const OutputFormats& formats, const Georef& georef, const std::vector<BuildingModel>& models,
+                          TexturedMesh* textured, const TriangleSoup& source, const std::vector<Image>& source_textures,
+                          const std::string& staging_dir, const OutPath& out, int threads, RunReport& report) {
+  const nlohmann::json buildings =
+      report.extra.contains("buildings") ? report.extra["buildings"] : nlohmann::json::array();
+  if (formats.tiles) {
+    CoarsePatchParams cp;
+    cp.threads = threads;
+    tiles_stage(georef, models, buildings, textured, !formats.glb, cp, out, report);
+  }
+  if (formats.flt) openflight_stage(models, out, report);
+  if (formats.html) {
+    PictureParams pp;
+    pp.threads = threads;
+    html_stage(report.to_json(), source, source_textures, pp, out, report);
+  }
+  remove_unselected_outputs(staging_dir, formats);
+}
+
 }  // namespace owt

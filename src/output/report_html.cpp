@@ -156,7 +156,7 @@ std::string report_html(const json& report, const std::vector<BuildingPictures>&
       const std::string s = text_of(field(b, "status"));
       (s == "ok" ? ok : s == "fallback" ? fb : failed)++;
     }
-  h << "<section id=\"summary\"><h2>Buildings</h2><p>" << (buildings.is_array() ? buildings.size() : 0) << " buildings: "
+  h << "<section id=\"summary\"><h2>Buildings</h2><p>" << (buildings.is_array() ? buildings.size() : 0) << (buildings.is_array() && buildings.size() == 1 ? " building: " : " buildings: ")
     << ok << " ok, " << fb << " fallback, " << failed << " failed.</p>\n<div class=\"cards\">\n";
   if (buildings.is_array())
     for (const json& b : buildings) {

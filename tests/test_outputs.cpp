@@ -417,3 +417,25 @@ TEST(Outputs, ParseFormats) {
   EXPECT_THROW(parse_formats("glb,fbx"), UsageError);
   EXPECT_THROW(parse_formats(""), UsageError);
 }
+
+TEST(Outputs, UnselectedFormatsAreRemovedFromTheRunFolder) {
+  namespace fs = std::filesystem;
+  TempDir dir;
+  for (const char* f : {"textured.obj", "textured.mtl", "textured_atlas0.png", "textured.glb", "buildings.city.json",
+                        "remeshed.ply", "report.json", "buildings/0/model.obj", "buildings/0/model.mtl",
+                        "buildings/0/model_atlas0.png", "buildings/0/model.glb", "buildings/0/model.flt",
+                        "buildings/0/planes.png"})
+    dir.write(f, "x");
+  // glb and OpenFlight only: OBJ files go, the model atlas stays for the .flt.
+  remove_unselected_outputs(dir.path.string(), parse_formats("glb,flt"));
+  for (const char* gone : {"textured.obj", "textured.mtl", "textured_atlas0.png", "buildings.city.json",
+                           "buildings/0/model.obj", "buildings/0/model.mtl"})
+    EXPECT_FALSE(fs::exists(dir.path / gone)) << gone;
+  for (const char* kept : {"textured.glb", "remeshed.ply", "report.json", "buildings/0/model.glb",
+                           "buildings/0/model_atlas0.png", "buildings/0/model.flt", "buildings/0/planes.png"})
+    EXPECT_TRUE(fs::exists(dir.path / kept)) << kept;
+  remove_unselected_outputs(dir.path.string(), parse_formats("cityjson"));
+  EXPECT_FALSE(fs::exists(dir.path / "buildings/0/model.glb"));
+  EXPECT_FALSE(fs::exists(dir.path / "buildings/0/model_atlas0.png"));
+  EXPECT_FALSE(fs::exists(dir.path / "textured.glb"));
+}

@@ -8,6 +8,7 @@
 //     the georeference puts that building's model.obj vertex (proj4 for UTM, independent of
 //     GeographicLib), the building's centre within 1 m in latitude/longitude.
 // usage: node run.js <run output folder> [--screenshots <dir>]
+//        node run.js <run output folder> --serve [port]   (no checks: serves the pages to look at)
 // Exit code 0 when every check passes, 1 otherwise.
 'use strict';
 const fs = require('fs');
@@ -108,7 +109,18 @@ function watch(page, label, errors) {
   page.on('response', (r) => { if (r.status() >= 400) errors.push(`${label} HTTP ${r.status()}: ${r.url()}`); });
 }
 
+async function serve() {
+  const i = args.indexOf('--serve');
+  const port = Number(args[i + 1]) || 8080;
+  await new Promise((r) => server.listen(port, '127.0.0.1', r));
+  const base = `http://127.0.0.1:${port}`;
+  console.log(`QA page:  ${base}/run/report.html`);
+  console.log(`tileset:  ${base}/app/tiles.html?tileset=/run/tiles/tileset.json&interactive=1`);
+  console.log(`(any 3D Tiles viewer can load ${base}/run/tiles/tileset.json; Ctrl-C to stop)`);
+}
+
 async function main() {
+  if (args.includes('--serve')) return serve();
   if (!fs.existsSync(chromium)) {
     console.log(`SKIP: ${chromium} not found (apt-get install chromium)`);
     process.exit(0);
@@ -183,10 +195,10 @@ async function main() {
         const expected = objVertices(obj).map(toEcef);
         let worst = 0;
         for (const p of l.positions) worst = Math.max(worst, Math.min(...expected.map((e) => dist(p, e))));
-        check(l.positions.length > 0 && worst < 1.0, `tileset: building ${m[1]}: every vertex within 1 m of its true ECEF place (worst ${worst.toFixed(4)} m)`);
+        check(l.positions.length > 0 && worst < 1.0, `tileset: building ${m[1]}: every vertex within 1 m of its true ECEF place (worst ${worst.toExponential(2)} m)`);
         const [la, lo] = llCentre(l.positions), [eLa, eLo] = llCentre(expected);
         const dN = (la - eLa) * Math.PI / 180 * A, dE = (lo - eLo) * Math.PI / 180 * A * Math.cos(eLa * Math.PI / 180);
-        check(Math.hypot(dN, dE) < 1.0, `tileset: building ${m[1]} centre at ${la.toFixed(7)}, ${lo.toFixed(7)} (true ${eLa.toFixed(7)}, ${eLo.toFixed(7)}; ${Math.hypot(dN, dE).toFixed(4)} m apart)`);
+        check(Math.hypot(dN, dE) < 1.0, `tileset: building ${m[1]} centre at ${la.toFixed(7)}, ${lo.toFixed(7)} (true ${eLa.toFixed(7)}, ${eLo.toFixed(7)}; ${Math.hypot(dN, dE).toExponential(2)} m apart)`);
       }
     } else {
       console.log('tiles/tileset.json: not written by this run, not checked');

@@ -316,8 +316,12 @@ TEST(OpenFlight, ModelAndSiteReadBackInOsg) {
   std::filesystem::create_directories(dir.path / "b0");
   std::filesystem::create_directories(dir.path / "b1");
   write_openflight(dir.file("b0/model.flt"), a);
-  // The texture is copied beside the model and named by file name only.
+  // The texture is copied beside the model and named by file name only; its OpenFlight
+  // attribute file goes beside it, never into the working directory.
   EXPECT_TRUE(std::filesystem::exists(dir.file("b0/atlas.png")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("b0/atlas.png.attr")));
+  EXPECT_FALSE(std::filesystem::exists("atlas.png.attr"));
+  EXPECT_EQ(owt_test::slurp(dir.file("b0/model.flt")).find(dir.path.string()), std::string::npos);
   const OpenFlightCounts c0 = read_openflight_counts(dir.file("b0/model.flt"));
   EXPECT_EQ(c0.polygons, a.num_faces());
   EXPECT_EQ(c0.vertices, 3 * a.num_faces());

@@ -12,6 +12,7 @@
 #include <osg/Texture2D>
 #include <osg/TriangleFunctor>
 #include <osgDB/ReadFile>
+#include <osgDB/Registry>
 #include <osgDB/WriteFile>
 
 #include <filesystem>
@@ -31,11 +32,33 @@ std::mutex& osg_mutex() {
   return m;
 }
 
-osg::ref_ptr<osgDB::Options> flt_options(const std::string& dir) {
+osg::ref_ptr<osgDB::Options> flt_options(const std::string& dir, bool strip) {
   osg::ref_ptr<osgDB::Options> o = new osgDB::Options;
-  // The exporter writes its records to temporary files first; keep them beside the output.
-  o->setOptionString("tempDir=" + dir);
+  // The exporter writes its records to temporary files first: keep them beside the output.
+  o->setOptionString((strip ? "stripTextureFilePath tempDir=" : "tempDir=") + dir);
   return o;
+}
+
+// Writes `root` as OpenFlight at `flt` (caller holds osg_mutex). The exporter also writes an
+// OpenFlight texture attribute file "<texture>.attr" for each texture unless osgDB finds one,
+// under the name the palette stores. The palette must store the bare file name (the folder can
+// move), but that name alone would put the .attr file into the working directory. So a first
+// pass with the full texture paths writes each .attr beside its texture, and the second pass
+// (bare names) finds them there through the data file path list and writes none.
+bool write_flt(osg::Node& root, const std::string& flt, const std::string& dir, bool textured) {
+  if (textured) {
+    const std::string pass1 = flt + ".attr-pass.flt";
+    const bool ok = osgDB::writeNodeFile(root, pass1, flt_options(dir, false).get());
+    std::error_code ec;
+    fs::remove(pass1, ec);
+    if (!ok) return false;
+  }
+  osgDB::FilePathList& paths = osgDB::Registry::instance()->getDataFilePathList();
+  const osgDB::FilePathList saved = paths;
+  paths.push_front(dir);
+  const bool ok = osgDB::writeNodeFile(root, flt, flt_options(dir, true).get());
+  paths = saved;
+  return ok;
 }
 
 }  // namespace
@@ -51,6 +74,7 @@ void write_openflight(const std::string& path, const TriangleSoup& soup) {
     const int m = soup.material_of(f);
     groups[std::size_t(m >= 0 && m < nm ? m : nm)].push_back(f);
   }
+  bool textured = false;
   for (int g = 0; g <= nm; ++g) {
     if (groups[std::size_t(g)].empty()) continue;
     osg::ref_ptr<osg::Geometry> geom = new osg::Geometry;
@@ -90,11 +114,12 @@ void write_openflight(const std::string& path, const TriangleSoup& soup) {
         image = osgDB::readImageFile(dst.string());
       }
       if (!image) throw InputError(dst.string(), "OSG cannot read the texture");
-      image->setFileName(src.filename().string());  // stored in the texture palette: relative
+      image->setFileName(dst.string());  // where the .attr file goes; the palette keeps the name only
       osg::ref_ptr<osg::Texture2D> tex = new osg::Texture2D(image);
       tex->setWrap(osg::Texture::WRAP_S, osg::Texture::CLAMP_TO_EDGE);
       tex->setWrap(osg::Texture::WRAP_T, osg::Texture::CLAMP_TO_EDGE);
       geom->getOrCreateStateSet()->setTextureAttributeAndModes(0, tex, osg::StateAttribute::ON);
+      textured = true;
     }
     geode->addDrawable(geom);
   }
@@ -107,7 +132,7 @@ void write_openflight(const std::string& path, const TriangleSoup& soup) {
     bool ok;
     {
       std::lock_guard<std::mutex> lock(osg_mutex());
-      ok = osgDB::writeNodeFile(*root, flt, flt_options(dir.string()).get());
+      ok = write_flt(*root, flt, dir.string(), textured);
     }
     if (!ok) {
       std::error_code ec;
@@ -133,7 +158,7 @@ void write_openflight_site(const std::string& path, const std::vector<std::strin
     bool ok;
     {
       std::lock_guard<std::mutex> lock(osg_mutex());
-      ok = osgDB::writeNodeFile(*root, flt, flt_options(dir.string()).get());
+      ok = write_flt(*root, flt, dir.string(), false);
     }
     if (!ok) {
       std::error_code ec;

@@ -349,7 +349,7 @@ TEST(Render, TexturedQuadInFrontOfTheCamera) {
   Material m;
   m.diffuse = {1.f, 0.f, 0.f};
   q.materials.push_back(m);
-  RayScene scene(q);
+  RayCaster scene(q);
   Camera cam;
   cam.eye = {0, -5, 0};
   cam.target = {0, 0, 0};
@@ -392,7 +392,8 @@ TEST(ReportHtml, OneCardPerBuildingWithPicturesAndEscapedText) {
   pp.views = 3;
   pp.width = 80;
   pp.height = 60;
-  const auto pics = render_building_pictures(src, {}, report["buildings"],
+  const Source source(src);
+  const auto pics = render_building_pictures(source, report["buildings"],
                                              [&](int id) { return id == 0 ? dir.file("b0.glb") : dir.file("none.glb"); }, pp);
   ASSERT_EQ(pics.size(), 1u);
   EXPECT_EQ(pics[0].source_png.size(), 3u);

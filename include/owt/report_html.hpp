@@ -5,6 +5,7 @@
 /// stages with timings, and every warning.
 #include <owt/image.hpp>
 #include <owt/soup.hpp>
+#include <owt/source.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -29,12 +30,10 @@ struct PictureParams {
 
 /// Renders the pictures of every building of `buildings` (report.json's array: objects with
 /// "id" and "status") whose model file exists (`model_path(id)`, a .glb or .obj readable by
-/// read_input's readers): the model, and `source` (textures decoded in `source_textures`) from
-/// the same cameras (views_around the model's bounding box). Buildings without a model get no
-/// pictures. Throws InputError when a model file cannot be read.
-std::vector<BuildingPictures> render_building_pictures(const TriangleSoup& source,
-                                                       const std::vector<Image>& source_textures,
-                                                       const nlohmann::json& buildings,
+/// read_input's readers): the model, and the run's input (`source`, its shared ray caster and
+/// decoded textures) from the same cameras (views_around the model's bounding box). Buildings
+/// without a model get no pictures. Throws InputError when a model file cannot be read.
+std::vector<BuildingPictures> render_building_pictures(const Source& source, const nlohmann::json& buildings,
                                                        const std::function<std::string(int)>& model_path,
                                                        const PictureParams& params = {});
 

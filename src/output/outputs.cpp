@@ -188,8 +188,8 @@ void remove_unselected_outputs(const std::string& dir, const OutputFormats& f) {
     }
 }
 
-void html_stage(const nlohmann::json& report_json, const TriangleSoup& source, const std::vector<Image>& source_textures,
-                const PictureParams& params, const OutPath& out, RunReport& report) {
+void html_stage(const nlohmann::json& report_json, const Source& source, const PictureParams& params, const OutPath& out,
+                RunReport& report) {
   StageTimer timer("html");
   auto model_path = [&](int id) {
     const std::string dir = "buildings/" + std::to_string(id) + "/";
@@ -199,7 +199,7 @@ void html_stage(const nlohmann::json& report_json, const TriangleSoup& source, c
     return std::string();
   };
   const nlohmann::json buildings = report_json.contains("buildings") ? report_json["buildings"] : nlohmann::json::array();
-  const std::vector<BuildingPictures> pics = render_building_pictures(source, source_textures, buildings, model_path, params);
+  const std::vector<BuildingPictures> pics = render_building_pictures(source, buildings, model_path, params);
   write_report_html(out("report.html"), report_json, pics);
   std::size_t n = 0;
   for (const BuildingPictures& p : pics) n += p.source_png.size() + p.model_png.size();
@@ -208,8 +208,8 @@ void html_stage(const nlohmann::json& report_json, const TriangleSoup& source, c
 }
 
 void write_viewer_outputs(const OutputFormats& formats, const Georef& georef, const std::vector<BuildingModel>& models,
-                          TexturedMesh* textured, const TriangleSoup& source, const std::vector<Image>& source_textures,
-                          const std::string& staging_dir, const OutPath& out, int threads, RunReport& report) {
+                          TexturedMesh* textured, const Source& source, const std::string& staging_dir,
+                          const OutPath& out, int threads, RunReport& report) {
   const nlohmann::json buildings =
       report.extra.contains("buildings") ? report.extra["buildings"] : nlohmann::json::array();
   if (formats.tiles) {
@@ -221,7 +221,7 @@ void write_viewer_outputs(const OutputFormats& formats, const Georef& georef, co
   if (formats.html) {
     PictureParams pp;
     pp.threads = threads;
-    html_stage(report.to_json(), source, source_textures, pp, out, report);
+    html_stage(report.to_json(), source, pp, out, report);
   }
   remove_unselected_outputs(staging_dir, formats);
 }

@@ -93,14 +93,11 @@ ul.warn{background:#fff8e6;border:1px solid #f0d9a0;padding:8px 8px 8px 28px;fon
 
 }  // namespace
 
-std::vector<BuildingPictures> render_building_pictures(const TriangleSoup& source,
-                                                       const std::vector<Image>& source_textures,
-                                                       const json& buildings,
+std::vector<BuildingPictures> render_building_pictures(const Source& source, const json& buildings,
                                                        const std::function<std::string(int)>& model_path,
                                                        const PictureParams& params) {
   std::vector<BuildingPictures> out;
   if (!buildings.is_array()) return out;
-  std::unique_ptr<RayScene> source_scene;
   RenderParams rp;
   rp.threads = params.threads;
   for (const json& b : buildings) {
@@ -114,8 +111,7 @@ std::vector<BuildingPictures> render_building_pictures(const TriangleSoup& sourc
     TriangleSoup model = ext == ".glb" || ext == ".gltf" ? read_gltf(path, &warnings) : read_obj(path, &warnings);
     if (model.num_faces() == 0) continue;
     const std::vector<Image> model_textures = load_textures(model);
-    if (!source_scene) source_scene = std::make_unique<RayScene>(source);
-    RayScene model_scene(model);
+    const RayCaster model_caster(model);
     BuildingPictures pics;
     pics.id = id;
     const std::vector<Camera> cams = views_around(model.bbox(), params.views, params.width, params.height);
@@ -123,8 +119,8 @@ std::vector<BuildingPictures> render_building_pictures(const TriangleSoup& sourc
       const double az = std::fmod(225.0 + 360.0 * double(i) / double(cams.size()), 360.0);
       static const char* names[] = {"east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east"};
       pics.view_names.push_back(std::string("from the ") + names[int(std::lround(az / 45.0)) % 8]);
-      pics.source_png.push_back(encode_png(render_view(*source_scene, source, source_textures, cams[i], rp)));
-      pics.model_png.push_back(encode_png(render_view(model_scene, model, model_textures, cams[i], rp)));
+      pics.source_png.push_back(encode_png(render_view(source.caster(), source.soup(), source.textures(), cams[i], rp)));
+      pics.model_png.push_back(encode_png(render_view(model_caster, model, model_textures, cams[i], rp)));
     }
     out.push_back(std::move(pics));
   }

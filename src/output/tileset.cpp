@@ -1,6 +1,7 @@
 // 3D Tiles 1.1 tileset of a run: root transform from the georeference, building and patch tiles,
 // tile metadata; and the coarse (height field) level of the retextured patch.
 #include <owt/error.hpp>
+#include <owt/raycast.hpp>
 #include <owt/render.hpp>
 #include <owt/texture.hpp>
 #include <owt/tileset.hpp>
@@ -209,7 +210,7 @@ CoarsePatch make_coarse_patch(const TriangleSoup& fine, const std::vector<Image>
   texel = std::max({texel, ext.x / max_side, ext.y / max_side});
   const int w = std::max(1, int(std::ceil(ext.x / texel))), h = std::max(1, int(std::ceil(ext.y / texel)));
 
-  RayScene scene(fine);
+  RayCaster scene(fine);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> z(std::size_t(nx) * ny, nan);
   std::vector<double> ztex(std::size_t(w) * h, nan);
@@ -223,26 +224,26 @@ CoarsePatch make_coarse_patch(const TriangleSoup& fine, const std::vector<Image>
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, ny), [&](const tbb::blocked_range<int>& r) {
       std::vector<Vec3> o(static_cast<std::size_t>(nx)), d(static_cast<std::size_t>(nx), Vec3{0, 0, -1});
-      std::vector<SurfaceHit> hit(static_cast<std::size_t>(nx));
+      std::vector<RayHit> hit(static_cast<std::size_t>(nx));
       for (int j = r.begin(); j < r.end(); ++j) {
         for (int i = 0; i < nx; ++i) o[std::size_t(i)] = {box.min.x + i * sx, box.min.y + j * sy, top};
-        scene.intersect(o.data(), d.data(), o.size(), depth, hit.data());
+        scene.first_hits(o.data(), d.data(), o.size(), depth, hit.data());
         for (int i = 0; i < nx; ++i)
           if (hit[std::size_t(i)].face >= 0) z[std::size_t(j) * nx + i] = top - hit[std::size_t(i)].t;
       }
     });
     tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& r) {
       std::vector<Vec3> o(static_cast<std::size_t>(w)), d(static_cast<std::size_t>(w), Vec3{0, 0, -1});
-      std::vector<SurfaceHit> hit(static_cast<std::size_t>(w));
+      std::vector<RayHit> hit(static_cast<std::size_t>(w));
       for (int row = r.begin(); row < r.end(); ++row) {
         const double y = box.min.y + (h - row - 0.5) * texel;  // top row first
         for (int i = 0; i < w; ++i) o[std::size_t(i)] = {box.min.x + (i + 0.5) * texel, y, top};
-        scene.intersect(o.data(), d.data(), o.size(), depth, hit.data());
+        scene.first_hits(o.data(), d.data(), o.size(), depth, hit.data());
         for (int i = 0; i < w; ++i) {
-          const SurfaceHit& s = hit[std::size_t(i)];
+          const RayHit& s = hit[std::size_t(i)];
           if (s.face < 0) continue;
           ztex[std::size_t(row) * w + i] = top - s.t;
-          const std::array<float, 3> c = sample_texture(fine, textures, std::size_t(s.face), {1 - s.b1 - s.b2, s.b1, s.b2});
+          const std::array<float, 3> c = sample_texture(fine, textures, std::size_t(s.face), {1.0 - s.b1 - s.b2, double(s.b1), double(s.b2)});
           uint8_t* px = out.image.at(i, row);
           for (int k = 0; k < 3; ++k) px[k] = uint8_t(std::clamp(c[std::size_t(k)] * 255.0f + 0.5f, 0.0f, 255.0f));
         }

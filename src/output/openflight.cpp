@@ -39,18 +39,32 @@ osg::ref_ptr<osgDB::Options> flt_options(const std::string& dir, bool strip) {
   return o;
 }
 
+// A texture of the model being written and where it lies.
+struct TextureFile {
+  osg::ref_ptr<osg::Image> image;
+  fs::path path;
+};
+
 // Writes `root` as OpenFlight at `flt` (caller holds osg_mutex). The exporter also writes an
-// OpenFlight texture attribute file "<texture>.attr" for each texture unless osgDB finds one,
-// under the name the palette stores. The palette must store the bare file name (the folder can
-// move), but that name alone would put the .attr file into the working directory. So a first
-// pass with the full texture paths writes each .attr beside its texture, and the second pass
-// (bare names) finds them there through the data file path list and writes none.
-bool write_flt(osg::Node& root, const std::string& flt, const std::string& dir, bool textured) {
-  if (textured) {
+// OpenFlight texture attribute file "<texture>.attr" for each texture unless osgDB finds one
+// under the name the palette stores, looking in the working directory too. The palette must
+// store the bare file name (the folder can move), which alone would put the .attr file into the
+// working directory. So a first pass names each texture by a unique full path beside it (its
+// .attr lands there and is renamed to "<texture>.attr"), and the second pass (bare names) finds
+// those files through the data file path list and writes none.
+bool write_flt(osg::Node& root, const std::string& flt, const std::string& dir, const std::vector<TextureFile>& textures) {
+  if (!textures.empty()) {
+    const std::string tag = fs::path(flt).filename().string() + ".";
+    for (const TextureFile& t : textures) t.image->setFileName((t.path.parent_path() / (tag + t.path.filename().string())).string());
     const std::string pass1 = flt + ".attr-pass.flt";
     const bool ok = osgDB::writeNodeFile(root, pass1, flt_options(dir, false).get());
     std::error_code ec;
     fs::remove(pass1, ec);
+    for (const TextureFile& t : textures) {
+      const fs::path written = t.image->getFileName() + ".attr";
+      if (fs::exists(written, ec)) fs::rename(written, t.path.string() + ".attr", ec);
+      t.image->setFileName(t.path.string());
+    }
     if (!ok) return false;
   }
   osgDB::FilePathList& paths = osgDB::Registry::instance()->getDataFilePathList();
@@ -74,7 +88,7 @@ void write_openflight(const std::string& path, const TriangleSoup& soup) {
     const int m = soup.material_of(f);
     groups[std::size_t(m >= 0 && m < nm ? m : nm)].push_back(f);
   }
-  bool textured = false;
+  std::vector<TextureFile> textures;
   for (int g = 0; g <= nm; ++g) {
     if (groups[std::size_t(g)].empty()) continue;
     osg::ref_ptr<osg::Geometry> geom = new osg::Geometry;
@@ -114,12 +128,12 @@ void write_openflight(const std::string& path, const TriangleSoup& soup) {
         image = osgDB::readImageFile(dst.string());
       }
       if (!image) throw InputError(dst.string(), "OSG cannot read the texture");
-      image->setFileName(dst.string());  // where the .attr file goes; the palette keeps the name only
+      image->setFileName(dst.string());  // the palette keeps the file name only
       osg::ref_ptr<osg::Texture2D> tex = new osg::Texture2D(image);
       tex->setWrap(osg::Texture::WRAP_S, osg::Texture::CLAMP_TO_EDGE);
       tex->setWrap(osg::Texture::WRAP_T, osg::Texture::CLAMP_TO_EDGE);
       geom->getOrCreateStateSet()->setTextureAttributeAndModes(0, tex, osg::StateAttribute::ON);
-      textured = true;
+      textures.push_back({image, dst});
     }
     geode->addDrawable(geom);
   }
@@ -132,7 +146,7 @@ void write_openflight(const std::string& path, const TriangleSoup& soup) {
     bool ok;
     {
       std::lock_guard<std::mutex> lock(osg_mutex());
-      ok = write_flt(*root, flt, dir.string(), textured);
+      ok = write_flt(*root, flt, dir.string(), textures);
     }
     if (!ok) {
       std::error_code ec;
@@ -158,7 +172,7 @@ void write_openflight_site(const std::string& path, const std::vector<std::strin
     bool ok;
     {
       std::lock_guard<std::mutex> lock(osg_mutex());
-      ok = write_flt(*root, flt, dir.string(), false);
+      ok = write_flt(*root, flt, dir.string(), {});
     }
     if (!ok) {
       std::error_code ec;

@@ -9,6 +9,7 @@
 #include <owt/outputs.hpp>
 #include <owt/render.hpp>
 #include <owt/report_html.hpp>
+#include <owt/run.hpp>
 #include <owt/texture.hpp>
 #include <owt/tileset.hpp>
 
@@ -20,7 +21,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <algorithm>
 #include <filesystem>
+#include <functional>
 
 using namespace owt;
 using owt_test::TempDir;
@@ -443,4 +446,41 @@ TEST(Outputs, UnselectedFormatsAreRemovedFromTheRunFolder) {
   EXPECT_FALSE(fs::exists(dir.path / "buildings/0/model.glb"));
   EXPECT_FALSE(fs::exists(dir.path / "buildings/0/model_atlas0.png"));
   EXPECT_FALSE(fs::exists(dir.path / "textured.glb"));
+}
+
+TEST(Outputs, RunWithTilesAndHtmlButNoGlbMovesTheContentUnderTiles) {
+  namespace fs = std::filesystem;
+  const std::string sample = std::string(OWT_DATA_DIR) + "/samples/tiny-1";
+  TempDir dir;
+  RunParams p;
+  p.input = sample + "/production";
+  p.output_dir = dir.file("out");
+  p.bare_earth = sample + "/bare_earth.obj";
+  p.remesh.voxel_size = 0.2;
+  p.texture.texel_size = 0.1;
+  p.formats = parse_formats("3dtiles,html");
+  const RunOutcome r = run_pipeline(p);
+  ASSERT_GE(r.ok + r.fallback, 1u);
+  const fs::path out = p.output_dir;
+  for (const char* kept : {"tiles/tileset.json", "tiles/patch_coarse.glb", "tiles/textured.glb", "tiles/buildings/0.glb",
+                           "report.html", "report.json", "remeshed.ply"})
+    EXPECT_TRUE(fs::exists(out / kept)) << kept;
+  for (const char* gone : {"textured.glb", "textured.obj", "buildings/0/model.glb", "buildings/0/model.obj",
+                           "buildings.city.json", "site.flt", "buildings/0/model.flt"})
+    EXPECT_FALSE(fs::exists(out / gone)) << gone;
+  const nlohmann::json ts = nlohmann::json::parse(owt_test::slurp((out / "tiles/tileset.json").string()));
+  std::vector<std::string> uris;
+  std::function<void(const nlohmann::json&)> walk = [&](const nlohmann::json& t) {
+    if (t.contains("content")) uris.push_back(t["content"]["uri"]);
+    if (t.contains("children"))
+      for (const auto& c : t["children"]) walk(c);
+  };
+  walk(ts["root"]);
+  for (const std::string& u : uris) EXPECT_TRUE(fs::exists(out / "tiles" / u)) << u;
+  EXPECT_NE(std::find(uris.begin(), uris.end(), "buildings/0.glb"), uris.end());
+  // The page still has the model's pictures (from the moved GLB).
+  const std::string html = owt_test::slurp((out / "report.html").string());
+  EXPECT_NE(html.find("class=\"view model\""), std::string::npos);
+  const nlohmann::json rep = nlohmann::json::parse(owt_test::slurp((out / "report.json").string()));
+  EXPECT_EQ(rep["parameters"]["formats"], "3dtiles,html");
 }

@@ -106,7 +106,11 @@ TEST(PipelineCli, RunWritesRemeshedPlyAndReport) {
     EXPECT_GE(s["seconds"].get<double>(), 0.0);
     EXPECT_GT(s["peak_memory_mb"].get<double>(), 0.0);
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "segment", "texture", "write", "plane_atlas", "lod"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "diagnose", "remesh", "segment", "texture", "write", "plane_atlas",
+                                              "lod", "3dtiles", "openflight", "html"}));
+  // The viewer outputs of the default --formats (all).
+  for (const char* f : {"tiles/tileset.json", "tiles/patch_coarse.glb", "site.flt", "buildings/0/model.flt", "report.html"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
   // segmented.ply: the same mesh with the three int face properties of the contract.
   owt::PlyMesh seg = owt::read_ply((out / "segmented.ply").string(), nullptr);
   ASSERT_EQ(seg.soup.num_faces(), m.soup.num_faces());

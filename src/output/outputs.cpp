@@ -5,6 +5,7 @@
 #include <owt/openflight.hpp>
 #include <owt/output.hpp>
 #include <owt/outputs.hpp>
+#include <owt/raycast.hpp>
 
 #include <filesystem>
 #include <fstream>
@@ -64,6 +65,7 @@ std::size_t tiles_stage(const Georef& georef, const std::vector<BuildingModel>& 
                         TexturedMesh* textured, bool move_content, const CoarsePatchParams& params, const OutPath& out,
                         RunReport& report) {
   StageTimer timer("3dtiles");
+  const std::size_t builds_before = RayCaster::builds();
   std::size_t tiles = 0;
   if (!georef.known()) {
     timer.report().warnings.push_back("3dtiles: the input has no georeference, no tileset written");
@@ -131,6 +133,7 @@ std::size_t tiles_stage(const Georef& georef, const std::vector<BuildingModel>& 
     if (!o) throw std::runtime_error(tmp + ": write failed");
   });
   timer.report().counts["building_tiles"] = tiles;
+  timer.report().counts["ray_caster_builds"] = RayCaster::builds() - builds_before;
   timer.report().counts["transform_max_error_m"] = doc["asset"]["extras"]["transform_max_error_m"];
   report.stages.push_back(timer.finish());
   log_info("3dtiles: " + std::to_string(tiles) + " building tiles" + (in.patch ? " and the patch" : ""));
@@ -191,6 +194,7 @@ void remove_unselected_outputs(const std::string& dir, const OutputFormats& f) {
 void html_stage(const nlohmann::json& report_json, const Source& source, const PictureParams& params, const OutPath& out,
                 RunReport& report) {
   StageTimer timer("html");
+  const std::size_t builds_before = RayCaster::builds();
   auto model_path = [&](int id) {
     const std::string dir = "buildings/" + std::to_string(id) + "/";
     std::error_code ec;
@@ -203,7 +207,8 @@ void html_stage(const nlohmann::json& report_json, const Source& source, const P
   write_report_html(out("report.html"), report_json, pics);
   std::size_t n = 0;
   for (const BuildingPictures& p : pics) n += p.source_png.size() + p.model_png.size();
-  timer.report().counts = {{"cards", buildings.size()}, {"pictures", n}};
+  timer.report().counts = {{"cards", buildings.size()}, {"pictures", n},
+                           {"ray_caster_builds", RayCaster::builds() - builds_before}};
   report.stages.push_back(timer.finish());
 }
 

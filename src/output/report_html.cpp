@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace owt {
@@ -216,9 +217,14 @@ std::string report_html(const json& report, const std::vector<BuildingPictures>&
     h << "</ul>\n";
   }
   h << "</section>\n<section id=\"parameters\"><h2>Parameters</h2><table>\n";
-  if (params.is_object())
-    for (auto it = params.begin(); it != params.end(); ++it)
-      h << "<tr><td>" << esc(it.key()) << "</td><td>" << esc(text_of(it.value())) << "</td></tr>\n";
+  // Nested parameter groups (remesh, segment, ...) as one row per leaf, "group.name".
+  std::function<void(const json&, const std::string&)> rows = [&](const json& o, const std::string& prefix) {
+    for (auto it = o.begin(); it != o.end(); ++it) {
+      if (it.value().is_object()) rows(it.value(), prefix + it.key() + ".");
+      else h << "<tr><td>" << esc(prefix + it.key()) << "</td><td>" << esc(text_of(it.value())) << "</td></tr>\n";
+    }
+  };
+  if (params.is_object()) rows(params, "");
   h << "</table></section>\n</main></body></html>\n";
   return h.str();
 }

@@ -130,12 +130,13 @@ RunOutcome run_pipeline(const RunParams& given) {
   outcome.ok = lod.ok;
   outcome.fallback = lod.fallback;
   outcome.failed = lod.failed;
-  // 3D Tiles, OpenFlight, report.html, and the removal of formats not asked for.
-  write_viewer_outputs(params.formats, georef, lod.models, &textured, source, out.staging_dir(), out_path,
-                       params.threads, report);
   report.extra["source_ray_caster_builds"] = source.caster_builds();
   report.extra["ray_caster_builds"] = RayCaster::builds() - caster_builds_before;
   report.extra["source_ray_caster_seconds"] = source.caster_seconds();
+  // 3D Tiles, OpenFlight, report.html, and the removal of formats not asked for (their own ray
+  // casters, over the textured patch and each model, are counted in their stages' counts).
+  write_viewer_outputs(params.formats, georef, lod.models, &textured, source, out.staging_dir(), out_path,
+                       params.threads, report);
   write_json_file(out.path("report.json"), report.to_json());
   out.commit();
   return outcome;

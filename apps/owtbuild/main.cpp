@@ -166,6 +166,8 @@ int main(int argc, char** argv) {
   run->add_option("input", run_input, "production folder, metadata.xml or mesh file")->required();
   run->add_option("-o,--output", run_out, "output folder")->required();
   run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  std::string run_formats = "all";
+  run->add_option("--formats", run_formats, "outputs to write: glb,obj,cityjson,3dtiles,flt,html (default: all)");
   add_remesh_flags(run);
   bool run_keep_dense = false, run_no_simplify = false;
   run->add_option("--max-error", simplify_params.max_error,
@@ -287,6 +289,7 @@ int main(int argc, char** argv) {
       rp.bare_earth = bare_earth;
       rp.segment = segment_params;
       rp.texture = texture_params;
+      rp.formats = owt::parse_formats(run_formats);
       rp.threads = common.threads;
       const owt::RunOutcome outcome = owt::run_pipeline(rp);
       owt::log_info("run: wrote " + run_out +

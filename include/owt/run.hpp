@@ -5,6 +5,7 @@
 /// maps flags to RunParams; tests call run_pipeline directly.
 #include <owt/io.hpp>
 #include <owt/lod.hpp>
+#include <owt/outputs.hpp>
 #include <owt/remesh.hpp>
 #include <owt/report.hpp>
 #include <owt/segment.hpp>
@@ -34,6 +35,7 @@ struct RunParams {
   SegmentParams segment;
   TextureParams texture;   ///< the retextured patch and the model atlases (texel size, page size)
   LodParams lod;
+  OutputFormats formats;   ///< which outputs to write (--formats; all by default)
   int threads = 0;         ///< worker threads for every stage (0 = all cores)
 };
 

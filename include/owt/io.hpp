@@ -109,7 +109,14 @@ void write_glb(const std::string& path, const TriangleSoup& soup, const std::str
 /// inside `root`.
 bool path_is_inside(const std::string& path, const std::string& root);
 
-/// Reads a whole file into memory; throws InputError when it cannot be read.
+/// Reads a whole file into memory; throws InputError when it cannot be read, when it is not a
+/// regular file (a device such as /dev/zero, a FIFO; symlinks are followed), or when it is larger
+/// than half the memory budget (owt::memory_budget_bytes, `--max-memory`).
 std::string read_file_bytes(const std::string& path);
+
+/// Checks that `path` names an existing regular file that read_file_bytes would accept (same
+/// reasons, same InputError), without reading it; `what` names the role in the message
+/// ("--bare-earth"), e.g. "--bare-earth x.obj: no such file".
+void check_input_file(const std::string& path, const std::string& what = "");
 
 }  // namespace owt

@@ -4,20 +4,73 @@
 #include <owt/output.hpp>
 #include <owt/soup.hpp>
 
+#include <owt/io.hpp>
+#include <owt/limits.hpp>
+#include <owt/log.hpp>
+
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
+#include <fstream>
 #include <memory>
 #include <stdexcept>
 
 namespace owt {
 
 namespace {
-Image decode(std::unique_ptr<OIIO::ImageInput> in, const std::string& name) {
+
+// Decoding needs the pixels and, for a channel count change, a second buffer of the same size.
+double decode_cost(const OIIO::ImageSpec& spec) {
+  const int channels = spec.nchannels >= 4 ? 4 : 3;
+  const int read_channels = std::min(spec.nchannels, channels);
+  const double px = double(spec.width) * double(spec.height);
+  return px * channels + (read_channels == channels ? 0.0 : px * read_channels);
+}
+
+// Refuses an image whose header is invalid or whose decode would not fit the memory budget,
+// before any pixel is read (a small file can claim 65500 x 65500 pixels).
+void check_header(const OIIO::ImageSpec& spec, const std::string& name) {
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > 65536 || spec.height > 65536 ||
+      spec.nchannels > 64)
+    throw InputError(name, "image has invalid dimensions");
+  const double cost = decode_cost(spec), cap = 0.5 * memory_budget_bytes();
+  if (cost > cap)
+    throw InputError(name, "image of " + std::to_string(spec.width) + " x " + std::to_string(spec.height) +
+                               " pixels needs " + format_bytes(cost) + " to decode, more than half the memory budget of " +
+                               format_bytes(memory_budget_bytes()) + " (--max-memory)");
+}
+
+// The encoded stream ends where its format says it must (JPEG EOI marker, PNG IEND chunk);
+// trailing padding is allowed. An empty string when it does, else a warning text.
+std::string truncation_warning(const std::string& tail) {
+  std::size_t n = tail.size();
+  while (n > 0 && (tail[n - 1] == '\0' || tail[n - 1] == '\n' || tail[n - 1] == '\r' || tail[n - 1] == ' ')) --n;
+  const std::string t = tail.substr(0, n);
+  if (t.find("IEND") != std::string::npos) return {};
+  if (t.size() >= 2 && static_cast<unsigned char>(t[t.size() - 2]) == 0xFF &&
+      static_cast<unsigned char>(t[t.size() - 1]) == 0xD9)
+    return {};
+  return "image data is truncated (no end marker); the missing part decodes as grey";
+}
+
+bool is_png(const std::string& head) {
+  return head.size() >= 4 && static_cast<unsigned char>(head[0]) == 0x89 && head[1] == 'P' && head[2] == 'N' &&
+         head[3] == 'G';
+}
+bool is_jpeg(const std::string& head) {
+  return head.size() >= 2 && static_cast<unsigned char>(head[0]) == 0xFF && static_cast<unsigned char>(head[1]) == 0xD8;
+}
+
+Image decode(std::unique_ptr<OIIO::ImageInput> in, const std::string& name, const std::string& head,
+             const std::string& tail) {
   if (!in) throw InputError(name, "not a readable image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > 65536 || spec.height > 65536)
-    throw InputError(name, "image has invalid dimensions");
+  check_header(spec, name);
+  if (is_png(head) || is_jpeg(head)) {
+    std::string w = truncation_warning(tail);
+    if (!w.empty()) log_warning(name + ": " + w);
+  }
   Image img;
   img.width = spec.width;
   img.height = spec.height;
@@ -25,6 +78,12 @@ Image decode(std::unique_ptr<OIIO::ImageInput> in, const std::string& name) {
   img.pixels.resize(std::size_t(img.width) * img.height * img.channels);
   // Read the first min(channels, nchannels) channels; grey images are expanded below.
   const int read_channels = std::min(spec.nchannels, img.channels);
+  if (read_channels == img.channels) {
+    if (!in->read_image(0, 0, 0, read_channels, OIIO::TypeDesc::UINT8, img.pixels.data()))
+      throw InputError(name, "corrupt image data: " + in->geterror());
+    in->close();
+    return img;
+  }
   std::vector<uint8_t> tmp(std::size_t(img.width) * img.height * read_channels);
   if (!in->read_image(0, 0, 0, read_channels, OIIO::TypeDesc::UINT8, tmp.data()))
     throw InputError(name, "corrupt image data: " + in->geterror());
@@ -37,16 +96,46 @@ Image decode(std::unique_ptr<OIIO::ImageInput> in, const std::string& name) {
     for (std::size_t i = 0; i < n; ++i) img.pixels[i * 4 + 3] = 255;
   return img;
 }
+
+// The first and last bytes of a file (for the format and truncation checks).
+void head_and_tail(const std::string& path, std::string& head, std::string& tail) {
+  std::ifstream f(path, std::ios::binary);
+  head.assign(8, '\0');
+  f.read(&head[0], 8);
+  head.resize(std::size_t(std::max<std::streamsize>(0, f.gcount())));
+  f.clear();
+  f.seekg(0, std::ios::end);
+  const std::streamoff size = f.tellg();
+  const std::streamoff k = std::min<std::streamoff>(size, 64);
+  f.seekg(size - k);
+  tail.assign(std::size_t(k), '\0');
+  f.read(&tail[0], k);
+}
+
+std::unique_ptr<OIIO::ImageInput> open_file(const std::string& path) {
+  check_input_file(path);  // regular file within the size cap (not /dev/zero behind a .jpg)
+  return OIIO::ImageInput::open(path);
+}
+
+std::unique_ptr<OIIO::ImageInput> open_memory(const std::string& bytes, OIIO::Filesystem::IOMemReader& reader) {
+  // Pick the format from the magic bytes; OIIO needs a name with the right extension.
+  const std::string ext = is_png(bytes.substr(0, 8)) ? "x.png" : "x.jpg";
+  return OIIO::ImageInput::open(ext, nullptr, &reader);
+}
+
 }  // namespace
 
-Image read_image(const std::string& path) { return decode(OIIO::ImageInput::open(path), path); }
+Image read_image(const std::string& path) {
+  auto in = open_file(path);
+  std::string head, tail;
+  head_and_tail(path, head, tail);
+  return decode(std::move(in), path, head, tail);
+}
 
 Image read_image_from_memory(const std::string& bytes, const std::string& name) {
   OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
-  // Pick the format from the magic bytes; OIIO needs a name with the right extension.
-  std::string ext = (bytes.size() >= 4 && static_cast<unsigned char>(bytes[0]) == 0x89 && bytes[1] == 'P') ? "x.png"
-                                                                                                           : "x.jpg";
-  return decode(OIIO::ImageInput::open(ext, nullptr, &reader), name);
+  auto in = open_memory(bytes, reader);
+  return decode(std::move(in), name, bytes.substr(0, 8), bytes.size() > 64 ? bytes.substr(bytes.size() - 64) : bytes);
 }
 
 Image load_material_texture(const Material& m) {
@@ -55,7 +144,30 @@ Image load_material_texture(const Material& m) {
   return read_image(m.texture_path);
 }
 
+double material_texture_decode_bytes(const Material& m) {
+  std::unique_ptr<OIIO::ImageInput> in;
+  std::unique_ptr<OIIO::Filesystem::IOMemReader> reader;
+  const std::string name = m.texture_path;
+  if (m.texture_data) {
+    reader = std::make_unique<OIIO::Filesystem::IOMemReader>(m.texture_data->data(), m.texture_data->size());
+    in = open_memory(*m.texture_data, *reader);
+  } else if (!m.texture_path.empty()) {
+    in = open_file(m.texture_path);
+  } else {
+    return 0;
+  }
+  if (!in) throw InputError(name, "not a readable image: " + OIIO::geterror());
+  check_header(in->spec(), name);
+  const double px = double(in->spec().width) * double(in->spec().height);
+  return px * (in->spec().nchannels >= 4 ? 4 : 3);
+}
+
 std::string probe_image(const std::string& path) {
+  try {
+    check_input_file(path);
+  } catch (const InputError& e) {
+    return e.problem();
+  }
   auto in = OIIO::ImageInput::open(path);
   if (!in) {
     std::string e = OIIO::geterror();

@@ -4,6 +4,8 @@
 
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
+#include <owt/image.hpp>
+#include <owt/limits.hpp>
 
 #include <tbb/blocked_range.h>
 #include <tbb/info.h>
@@ -192,6 +194,19 @@ std::vector<std::array<int32_t, 3>> face_adjacency(const TriangleSoup& soup, con
 }  // namespace tex
 
 std::vector<Image> load_textures(const TriangleSoup& soup) {
+  // All textures together must fit half the memory budget; checked from the headers before any
+  // is decoded. The error names the texture that crosses the limit.
+  double total = 0;
+  std::size_t count = 0;
+  for (const Material& m : soup.materials) {
+    if (!m.textured()) continue;
+    total += material_texture_decode_bytes(m);
+    ++count;
+    if (total > 0.5 * memory_budget_bytes())
+      throw InputError(m.texture_path, "with this texture the first " + std::to_string(count) + " source textures need " +
+                                           format_bytes(total) + " decoded, more than half the memory budget of " +
+                                           format_bytes(memory_budget_bytes()) + " (--max-memory)");
+  }
   std::vector<Image> out;
   out.reserve(soup.materials.size());
   for (const Material& m : soup.materials) out.push_back(m.textured() ? load_material_texture(m) : Image{});

@@ -88,7 +88,9 @@ double model(const SoupStats& st, double h) {
 
 std::string fmt(double v, int prec = 3) {
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  // Very large or tiny values (--voxel 1e-300) in exponent form, never hundreds of digits.
+  if (std::isfinite(v) && v != 0 && (std::fabs(v) >= 1e9 || std::fabs(v) < 1e-3)) std::snprintf(buf, sizeof buf, "%.3g", v);
+  else std::snprintf(buf, sizeof buf, "%.*f", prec, v);
   return buf;
 }
 

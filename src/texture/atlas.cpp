@@ -292,7 +292,7 @@ TriangleSoup make_atlas_uvs(const TriangleSoup& mesh, const TextureParams& param
     for (auto& c : pending) {
       if (c.ok || round >= 24) {
         if (std::max(c.w, c.h) > params.page_size)
-          throw UsageError("texture: a triangle is larger than a page at this texel size (raise --texel-size or the page size)");
+          throw UsageError("texture: a triangle is larger than a page at this texel size (use a larger --texel or --page-size)");
         done.push_back(std::move(c));
         continue;
       }

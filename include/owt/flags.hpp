@@ -16,7 +16,8 @@ std::string short_number(double v);
 std::optional<std::array<double, 4>> parse_aoi(const std::string& text);
 
 /// A floating-point flag value within [lo, hi]. Throws UsageError "<flag> '<text>': not a number"
-/// or "<flag> <text>: out of range, expected <lo> to <hi>" (numbers short).
+/// or "<flag> '<text>': out of range, expected <lo> to <hi>" (numbers short); with an empty
+/// `flag` the message starts at the quoted text.
 double parse_number_flag(const std::string& flag, const std::string& text, double lo, double hi);
 
 /// An integer flag value within [lo, hi], same messages.

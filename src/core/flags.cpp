@@ -21,6 +21,10 @@ namespace {
 std::string shown(const std::string& text) {
   return "'" + (text.size() > 40 ? text.substr(0, 40) + "..." : text) + "'";
 }
+// "<flag> '<text>'" or just "'<text>'" when the caller (CLI11) names the flag itself.
+std::string subject(const std::string& flag, const std::string& text) {
+  return flag.empty() ? shown(text) : flag + " " + shown(text);
+}
 
 // Parses the whole of `text` as a double (leading/trailing blanks allowed); false when it is not one.
 bool whole_double(const std::string& text, double& v) {
@@ -56,19 +60,19 @@ std::optional<std::array<double, 4>> parse_aoi(const std::string& s) {
 
 double parse_number_flag(const std::string& flag, const std::string& text, double lo, double hi) {
   double v = 0;
-  if (!whole_double(text, v) || std::isnan(v)) throw UsageError(flag + " " + shown(text) + ": not a number");
+  if (!whole_double(text, v) || std::isnan(v)) throw UsageError(subject(flag, text) + ": not a number");
   if (!(v >= lo && v <= hi))
-    throw UsageError(flag + " " + shown(text) + ": out of range, expected " + short_number(lo) + " to " +
+    throw UsageError(subject(flag, text) + ": out of range, expected " + short_number(lo) + " to " +
                      short_number(hi));
   return v;
 }
 
 int parse_int_flag(const std::string& flag, const std::string& text, int lo, int hi) {
   double v = 0;
-  if (!whole_double(text, v) || std::isnan(v)) throw UsageError(flag + " " + shown(text) + ": not a number");
-  if (v != std::floor(v)) throw UsageError(flag + " " + shown(text) + ": expected a whole number");
+  if (!whole_double(text, v) || std::isnan(v)) throw UsageError(subject(flag, text) + ": not a number");
+  if (v != std::floor(v)) throw UsageError(subject(flag, text) + ": expected a whole number");
   if (!(v >= lo && v <= hi))
-    throw UsageError(flag + " " + shown(text) + ": out of range, expected " + std::to_string(lo) + " to " +
+    throw UsageError(subject(flag, text) + ": out of range, expected " + std::to_string(lo) + " to " +
                      std::to_string(hi));
   return int(v);
 }

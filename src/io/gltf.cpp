@@ -438,9 +438,11 @@ struct FsContext {
   std::string root;
 };
 
+// Anything that exists (also a device, FIFO or broken link) counts as found, so fs_read reports
+// why it is refused instead of tinygltf's "File not found".
 bool fs_exists(const std::string& path, void*) {
   std::error_code ec;
-  return fs::is_regular_file(path, ec);
+  return fs::exists(fs::symlink_status(path, ec));
 }
 std::string fs_expand(const std::string& path, void*) { return path; }
 bool fs_read(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {

@@ -69,7 +69,8 @@ std::vector<TileFiles> discover_tiles(const fs::path& root) {
   if (!fs::is_directory(data, ec)) throw InputError(data.string(), "production has no Data folder");
   std::vector<TileFiles> tiles;
   for (const auto& entry : fs::directory_iterator(data, ec)) {
-    if (!entry.is_directory()) continue;
+    std::error_code type_ec;  // a symlink loop or dangling link is not a tile folder
+    if (!entry.is_directory(type_ec)) continue;
     const std::string name = entry.path().filename().string();
     if (name.rfind("Tile_", 0) != 0) continue;
     if (!path_is_inside(entry.path().string(), root.string()))

@@ -6,7 +6,7 @@ target_include_directories(owt_parsers PUBLIC ${PROJECT_SOURCE_DIR}/include PRIV
 target_compile_options(owt_parsers PRIVATE ${OWT_FUZZ_FLAGS})
 target_link_libraries(owt_parsers PUBLIC TBB::tbb Threads::Threads ${GeographicLib_LIBRARIES} TinyGLTF::TinyGLTF
   nlohmann_json::nlohmann_json pugixml::pugixml PkgConfig::OIIO)
-foreach(name obj mtl ply metadata gltf)
+foreach(name obj mtl ply metadata gltf image flags)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_compile_options(fuzz_${name} PRIVATE ${OWT_FUZZ_FLAGS})
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -9,7 +9,7 @@ CC=clang CXX=clang++ cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Rele
 cmake --build "$BUILD_DIR" -j"$(nproc)"
 mkdir -p fuzz/corpus-run
 status=0
-for name in obj mtl ply metadata gltf; do
+for name in obj mtl ply metadata gltf image flags; do
   work="fuzz/corpus-run/$name"
   mkdir -p "$work" "fuzz/corpus/$name"
   log="$BUILD_DIR/fuzz_$name.log"

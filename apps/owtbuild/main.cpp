@@ -4,7 +4,10 @@
 #include <owt/diagnose.hpp>
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
+#include <owt/flags.hpp>
 #include <owt/io.hpp>
+#include <owt/json_text.hpp>
+#include <owt/limits.hpp>
 #include <owt/log.hpp>
 #include <owt/output.hpp>
 #include <owt/pipeline.hpp>
@@ -29,10 +32,28 @@ namespace {
 struct CommonFlags {
   int threads = 0;
   bool quiet = false, verbose = false;
+  std::string max_memory;
 };
 
+// A CLI11 check with owtbuild's messages: "'abc': not a number" or "'1e308': out of range,
+// expected 0.0001 to 1000" (CLI11's own checks call both "out of range" and print 300 digits).
+CLI::Validator number_in(double lo, double hi, bool integer = false) {
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        try {
+          if (integer) owt::parse_int_flag("", s, int(lo), int(hi));
+          else owt::parse_number_flag("", s, lo, hi);
+        } catch (const owt::UsageError& e) {
+          return e.what();
+        }
+        return {};
+      },
+      "");
+}
+
 void add_common(CLI::App* cmd, CommonFlags& f) {
-  cmd->add_option("--threads", f.threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", f.threads, "worker threads (default: all cores)")->check(number_in(0, 1 << 20, true));
+  cmd->add_option("--max-memory", f.max_memory, "memory budget, e.g. 8G (default: 75% of RAM)");
   cmd->add_flag("--quiet", f.quiet, "print only errors");
   cmd->add_flag("--verbose", f.verbose, "print more detail");
 }
@@ -60,7 +81,7 @@ owt::IngestParams ingest_params(const std::string& aoi, int threads) {
 void write_json_file(const std::string& path, const nlohmann::json& j) {
   owt::write_atomically(path, [&](const std::string& tmp) {
     std::ofstream o(tmp);
-    o << j.dump(1) << "\n";
+    o << owt::dump_json(j, 1) << "\n";
     if (!o) throw std::runtime_error(tmp + ": write failed");
   });
 }
@@ -69,6 +90,7 @@ void write_json_file(const std::string& path, const nlohmann::json& j) {
 
 int main(int argc, char** argv) {
   owt::reexec_with_huge_page_malloc(argv);
+  owt::install_signal_cleanup();
   CLI::App app{"owtbuild: raw photogrammetry (iTwin Capture productions) to clean low-poly building models"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "owtbuild 0.1.0");
@@ -109,13 +131,12 @@ int main(int argc, char** argv) {
   // remesh
   auto* rem = app.add_subcommand("remesh", "ingest + open-surface voxel remesh + keep the largest component");
   owt::RemeshParams remesh_params;
-  std::string rem_input, rem_out, rem_aoi, max_memory, sign_method = "plane_vote", band_method = "exact";
+  std::string rem_input, rem_out, rem_aoi, sign_method = "plane_vote", band_method = "exact";
   rem->add_option("input", rem_input, "production folder, metadata.xml or mesh file")->required();
   rem->add_option("-o,--output", rem_out, "output .ply")->required();
   auto add_remesh_flags = [&](CLI::App* cmd) {
     cmd->add_option("--voxel", remesh_params.voxel_size, "voxel size in metres (default 0.05)")
-        ->check(CLI::PositiveNumber);
-    cmd->add_option("--max-memory", max_memory, "memory budget, e.g. 8G (default: 75% of RAM)");
+        ->check(number_in(1e-4, 1000));
     cmd->add_option("--sign", sign_method, "sign estimator: plane_vote | winding_number")
         ->check(CLI::IsMember({"plane_vote", "winding_number"}));
     cmd->add_option("--band", band_method, "unsigned distance band: exact (default) | openvdb (meshToVolume)")
@@ -150,7 +171,7 @@ int main(int argc, char** argv) {
   tex->add_option("-o,--output", tex_out, "output folder (textured.obj/.mtl/_atlas*.png, textured.glb)")->required();
   auto add_texture_flags = [&](CLI::App* cmd) {
     cmd->add_option("--texel", texture_params.texel_size, "texel size in metres (default 0.02)")
-        ->check(CLI::PositiveNumber);
+        ->check(number_in(1e-4, 100));
     cmd->add_option("--page-size", texture_params.page_size, "atlas page size in texels (default 4096)")
         ->check(CLI::Range(64, 16384));
   };
@@ -184,11 +205,21 @@ int main(int argc, char** argv) {
 
   owt::set_verbosity(common.quiet ? owt::Verbosity::quiet
                                   : (common.verbose ? owt::Verbosity::verbose : owt::Verbosity::normal));
+  {
+    std::string warning;
+    common.threads = owt::clamp_threads(common.threads, &warning);
+    if (!warning.empty()) owt::log_warning(warning);
+  }
   std::unique_ptr<tbb::global_control> thread_limit;
   if (common.threads > 0)
     thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                          std::size_t(common.threads));
   try {
+    // One budget for everything read and decoded (files, textures) and for the remesh grid.
+    if (!common.max_memory.empty()) {
+      remesh_params.max_memory_bytes = owt::parse_memory_size(common.max_memory);
+      owt::set_memory_budget_bytes(remesh_params.max_memory_bytes);
+    }
     if (*info) {
       const owt::IngestParams ip = ingest_params(info_aoi, common.threads);
       owt::Ingested in = owt::read_input(info_input, ip);
@@ -199,7 +230,7 @@ int main(int argc, char** argv) {
       dp.self_intersections = !info_no_si;
       owt::MeshDiagnostics d = owt::inspect(in.soup, dp);
       if (info_json)
-        std::cout << owt::info_to_json(in, d).dump(1) << std::endl;
+        std::cout << owt::dump_json(owt::info_to_json(in, d), 1) << std::endl;
       else
         std::cout << owt::info_to_text(in, d);
       return 0;
@@ -215,13 +246,12 @@ int main(int argc, char** argv) {
       eval_params.distance.threads = common.threads;
       nlohmann::json j = owt::evaluate(eval_result, eval_params);
       if (!eval_out.empty()) write_json_file(eval_out, j);
-      std::cout << j.dump(1) << std::endl;
+      std::cout << owt::dump_json(j, 1) << std::endl;
       return 0;
     }
     remesh_params.threads = common.threads;
     remesh_params.sign = sign_method == "winding_number" ? owt::SignMethod::winding_number : owt::SignMethod::plane_vote;
     remesh_params.band = band_method == "openvdb" ? owt::BandMethod::openvdb : owt::BandMethod::exact;
-    if (!max_memory.empty()) remesh_params.max_memory_bytes = owt::parse_memory_size(max_memory);
     if (*rem) {
       owt::RunReport report;
       const owt::IngestParams ip = ingest_params(rem_aoi, common.threads);
@@ -302,7 +332,7 @@ int main(int argc, char** argv) {
                   {"origin_lat_lon_height", {g.lat_deg, g.lon_deg, g.height_m}}};
         report.extra["georeference"] = extras;
       }
-      timed("textured", [&] { owt::write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump()); });
+      timed("textured", [&] { owt::write_textured_mesh(textured, out.staging_dir(), "textured", owt::dump_json(extras)); });
       report.stages.push_back(write_timer.finish());
       auto out_path = [&](const std::string& rel) { return out.path(rel); };
       owt::PlaneAtlasParams pap;
@@ -310,7 +340,7 @@ int main(int argc, char** argv) {
       pap.threads = common.threads;
       owt::plane_atlas_stage(remeshed, segmentation, in.soup, source_textures, pap, out_path, report);
       owt::LodStageResult lod = owt::lod_stage(remeshed, segmentation, in.soup, source_textures, in.georef,
-                                               owt::LodParams{}, texture_params, extras.dump(), out_path, report);
+                                               owt::LodParams{}, texture_params, owt::dump_json(extras), out_path, report);
       write_json_file(out.path("report.json"), report.to_json());
       out.commit();
       owt::log_info("run: wrote " + run_out +

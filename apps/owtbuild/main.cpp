@@ -1,6 +1,7 @@
 // owtbuild: the command-line front end. It parses flags and composes libowt stages; no
 // algorithm lives here. Exit codes: 0 success, 1 bad input or usage (nothing written),
 // 3 some buildings failed (see report.json).
+#include <owt/checks.hpp>
 #include <owt/diagnose.hpp>
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
@@ -14,12 +15,12 @@
 #include <owt/process.hpp>
 #include <owt/remesh.hpp>
 #include <owt/report.hpp>
+#include <owt/run.hpp>
 #include <owt/synth.hpp>
 
 #include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
-#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -58,32 +59,11 @@ void add_common(CLI::App* cmd, CommonFlags& f) {
   cmd->add_flag("--verbose", f.verbose, "print more detail");
 }
 
-std::optional<std::array<double, 4>> parse_aoi(const std::string& s) {
-  if (s.empty()) return std::nullopt;
-  std::array<double, 4> a{};
-  std::string t = s;
-  for (char& c : t)
-    if (c == ',') c = ' ';
-  std::istringstream in(t);
-  std::string rest;
-  if (!(in >> a[0] >> a[1] >> a[2] >> a[3]) || (in >> rest))
-    throw owt::UsageError("--aoi '" + s + "': expected xmin,ymin,xmax,ymax");
-  return a;
-}
-
 owt::IngestParams ingest_params(const std::string& aoi, int threads) {
   owt::IngestParams p;
-  p.aoi = parse_aoi(aoi);
+  p.aoi = owt::parse_aoi(aoi);
   p.threads = threads;
   return p;
-}
-
-void write_json_file(const std::string& path, const nlohmann::json& j) {
-  owt::write_atomically(path, [&](const std::string& tmp) {
-    std::ofstream o(tmp);
-    o << owt::dump_json(j, 1) << "\n";
-    if (!o) throw std::runtime_error(tmp + ": write failed");
-  });
 }
 
 }  // namespace
@@ -169,6 +149,9 @@ int main(int argc, char** argv) {
   tex->add_option("mesh", tex_input, "mesh to texture (e.g. remeshed.ply)")->required();
   tex->add_option("--source", tex_source, "the textured source: production folder or mesh file")->required();
   tex->add_option("-o,--output", tex_out, "output folder (textured.obj/.mtl/_atlas*.png, textured.glb)")->required();
+  bool overwrite = false;
+  const char* overwrite_help = "replace a non-empty output folder that is not an earlier owtbuild output";
+  tex->add_flag("--overwrite", overwrite, overwrite_help);
   auto add_texture_flags = [&](CLI::App* cmd) {
     cmd->add_option("--texel", texture_params.texel_size, "texel size in metres (default 0.02)")
         ->check(number_in(1e-4, 100));
@@ -183,6 +166,7 @@ int main(int argc, char** argv) {
   std::string run_input, run_out, run_aoi;
   run->add_option("input", run_input, "production folder, metadata.xml or mesh file")->required();
   run->add_option("-o,--output", run_out, "output folder")->required();
+  run->add_flag("--overwrite", overwrite, overwrite_help);
   run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
   add_remesh_flags(run);
   add_segment_flags(run);
@@ -245,7 +229,7 @@ int main(int argc, char** argv) {
     if (*eval) {
       eval_params.distance.threads = common.threads;
       nlohmann::json j = owt::evaluate(eval_result, eval_params);
-      if (!eval_out.empty()) write_json_file(eval_out, j);
+      if (!eval_out.empty()) owt::write_json_file(eval_out, j);
       std::cout << owt::dump_json(j, 1) << std::endl;
       return 0;
     }
@@ -253,10 +237,13 @@ int main(int argc, char** argv) {
     remesh_params.sign = sign_method == "winding_number" ? owt::SignMethod::winding_number : owt::SignMethod::plane_vote;
     remesh_params.band = band_method == "openvdb" ? owt::BandMethod::openvdb : owt::BandMethod::exact;
     if (*rem) {
+      owt::check_input_location(rem_input, "input");
+      owt::check_output_file(rem_out);
       owt::RunReport report;
       const owt::IngestParams ip = ingest_params(rem_aoi, common.threads);
       owt::Ingested in = owt::ingest_stage(rem_input, ip, report);
       owt::SurfaceMesh mesh = owt::remesh_stage(in.soup, remesh_params, report);
+      owt::check_remeshed(mesh.n_faces(), rem_input, remesh_params.voxel_size);
       owt::write_ply(rem_out, owt::soup_from_mesh(mesh));
       owt::log_info("remesh: wrote " + rem_out);
       return 0;
@@ -265,6 +252,9 @@ int main(int argc, char** argv) {
     segment_params.refine = owt::parse_refine_method(refine);
     texture_params.threads = common.threads;
     if (*seg) {
+      owt::check_input_location(seg_input, "input");
+      if (!bare_earth.empty()) owt::check_input_file(bare_earth, "--bare-earth");
+      owt::check_output_file(seg_out);
       owt::RunReport report;
       owt::Ingested in = owt::ingest_stage(seg_input, owt::IngestParams{}, report);
       owt::Segmentation s = owt::segment_stage(in.soup, bare_earth, segment_params, report);
@@ -273,79 +263,36 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*tex) {
+      owt::check_input_location(tex_input, "input");
+      owt::check_input_location(tex_source, "--source");
+      owt::OutputDir out(tex_out, overwrite);
       owt::RunReport report;
       owt::Ingested mesh = owt::ingest_stage(tex_input, owt::IngestParams{}, report);
-      owt::Ingested source = owt::ingest_stage(tex_source, ingest_params("", common.threads), report);
-      owt::TexturedMesh tm = owt::texture_stage(mesh.soup, source.soup, texture_params, nullptr, nullptr, report);
-      owt::OutputDir out(tex_out);
+      owt::Ingested source_input = owt::ingest_stage(tex_source, ingest_params("", common.threads), report);
+      owt::check_source_overlap(source_input.soup.bbox(), mesh.soup.bbox(),
+                                std::max(1.0, texture_params.ray_distance), tex_source);
+      const owt::Source source(std::move(source_input.soup), source_input.georef, common.threads);
+      owt::TexturedMesh tm = owt::texture_stage(mesh.soup, source, texture_params, nullptr, report);
       owt::write_textured_mesh(tm, out.staging_dir(), "textured");
       out.commit();
       owt::log_info("texture: wrote " + tex_out + "/textured.obj and textured.glb");
       return 0;
     }
     if (*run) {
-      owt::RunReport report;
-      report.command = "run";
-      report.parameters = {{"input", run_input},
-                           {"aoi", run_aoi},
-                           {"threads", common.threads},
-                           {"voxel", remesh_params.voxel_size},
-                           {"sign", sign_method},
-                           {"keep_components_above", remesh_params.keep_components_above},
-                           {"bare_earth", bare_earth},
-                           {"refine", refine},
-                           {"texel", texture_params.texel_size},
-                           {"page_size", texture_params.page_size}};
-      const owt::IngestParams ip = ingest_params(run_aoi, common.threads);
-      owt::Ingested in = owt::ingest_stage(run_input, ip, report);
-      {
-        owt::StageTimer t("diagnose");
-        owt::InspectParams dp;
-        dp.threads = common.threads;
-        t.report().counts = owt::info_to_json(in, owt::inspect(in.soup, dp));
-        t.report().counts.erase("warnings");
-        report.stages.push_back(t.finish());
-      }
-      const owt::TriangleSoup remeshed = owt::soup_from_mesh(owt::remesh_stage(in.soup, remesh_params, report));
-      const owt::Segmentation segmentation = owt::segment_stage(remeshed, bare_earth, segment_params, report);
-      // The source textures are decoded once, for the texture, plane-atlas and low-poly stages.
-      const std::vector<owt::Image> source_textures = owt::load_textures(in.soup);
-      owt::TexturedMesh textured =
-          owt::texture_stage(remeshed, in.soup, texture_params, &segmentation.segment, &source_textures, report);
-      // Outputs are staged inside the output folder and moved into place only when every stage
-      // succeeded.
-      owt::OutputDir out(run_out);
-      owt::StageTimer write_timer("write");
-      auto timed = [&](const char* name, const auto& fn) {
-        auto t0 = std::chrono::steady_clock::now();
-        fn();
-        write_timer.report().counts[std::string("seconds_") + name] =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      };
-      timed("remeshed_ply", [&] { owt::write_ply(out.path("remeshed.ply"), remeshed); });
-      timed("segmented_ply", [&] { owt::write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation); });
-      nlohmann::json extras = nlohmann::json::object();
-      if (in.georef.known()) {
-        owt::Geodetic g = owt::local_to_geodetic(in.georef, {0, 0, 0});
-        extras = {{"srs", in.georef.srs},
-                  {"srs_origin", {in.georef.origin.x, in.georef.origin.y, in.georef.origin.z}},
-                  {"origin_lat_lon_height", {g.lat_deg, g.lon_deg, g.height_m}}};
-        report.extra["georeference"] = extras;
-      }
-      timed("textured", [&] { owt::write_textured_mesh(textured, out.staging_dir(), "textured", owt::dump_json(extras)); });
-      report.stages.push_back(write_timer.finish());
-      auto out_path = [&](const std::string& rel) { return out.path(rel); };
-      owt::PlaneAtlasParams pap;
-      pap.texel_size = texture_params.texel_size;
-      pap.threads = common.threads;
-      owt::plane_atlas_stage(remeshed, segmentation, in.soup, source_textures, pap, out_path, report);
-      owt::LodStageResult lod = owt::lod_stage(remeshed, segmentation, in.soup, source_textures, in.georef,
-                                               owt::LodParams{}, texture_params, owt::dump_json(extras), out_path, report);
-      write_json_file(out.path("report.json"), report.to_json());
-      out.commit();
+      owt::RunParams rp;
+      rp.input = run_input;
+      rp.output_dir = run_out;
+      rp.ingest = ingest_params(run_aoi, common.threads);
+      rp.remesh = remesh_params;
+      rp.bare_earth = bare_earth;
+      rp.segment = segment_params;
+      rp.texture = texture_params;
+      rp.threads = common.threads;
+      rp.overwrite = overwrite;
+      const owt::RunOutcome outcome = owt::run_pipeline(rp);
       owt::log_info("run: wrote " + run_out +
                     " (remeshed.ply, segmented.ply, textured.*, buildings/<id>/model.* and planes.*, buildings.city.json, report.json)");
-      return lod.failed > 0 ? 3 : 0;
+      return outcome.exit_code();
     }
   } catch (const owt::InputError& e) {
     std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
@@ -354,7 +301,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
     return 1;
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "owtbuild: error: out of memory\n");
+    const std::string& input = *info ? info_input : *rem ? rem_input : *seg ? seg_input : *tex ? tex_input
+                             : *run ? run_input : *eval ? eval_result : synth_out;
+    std::fprintf(stderr, "owtbuild: error: %s: out of memory (budget %s; lower --max-memory or crop with --aoi)\n",
+                 input.c_str(), owt::format_bytes(owt::memory_budget_bytes()).c_str());
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "owtbuild: error: %s\n", e.what());

@@ -5,6 +5,8 @@
 /// over it. Folder outputs (`run -o dir`, `texture -o dir`, `synth -o dir`) are built whole in a
 /// staging folder beside the target and swapped in with one atomic rename, so the folder is always
 /// either the complete previous output or the complete new one. See docs/guarantees.md.
+#include <nlohmann/json.hpp>
+
 #include <functional>
 #include <string>
 
@@ -29,6 +31,10 @@ void check_output_folder(const std::string& path, bool overwrite);
 /// processes beside `path`; the temporary file is removed on any exception and on SIGINT/SIGTERM
 /// (see install_signal_cleanup), and the exception propagates.
 void write_atomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
+
+/// Writes `j` as indented JSON text to `path` through write_atomically (invalid UTF-8 in
+/// strings replaced, see dump_json).
+void write_json_file(const std::string& path, const nlohmann::json& j);
 
 /// A folder output. The constructor checks the target (check_output_folder), takes an exclusive
 /// lock (flock on `<parent>/.<name>.owt-lock`; a second writer of the same folder gets

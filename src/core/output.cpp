@@ -1,5 +1,6 @@
 // Safe outputs: checked targets, atomic file writes, locked and atomically swapped folders.
 #include <owt/error.hpp>
+#include <owt/json_text.hpp>
 #include <owt/output.hpp>
 #include <owt/process.hpp>
 
@@ -9,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <system_error>
 #include <vector>
 
@@ -146,6 +148,14 @@ void write_atomically(const std::string& path, const std::function<void(const st
   unregister_cleanup(tmp.string());
 }
 
+void write_json_file(const std::string& path, const nlohmann::json& j) {
+  write_atomically(path, [&](const std::string& tmp) {
+    std::ofstream o(tmp);
+    o << dump_json(j, 1) << "\n";
+    if (!o) throw std::runtime_error(tmp + ": write failed");
+  });
+}
+
 OutputDir::OutputDir(const std::string& final_dir, bool overwrite) {
   check_output_folder(final_dir, overwrite);
   const fs::path target = strip_trailing(final_dir);
@@ -177,6 +187,7 @@ OutputDir::OutputDir(const std::string& final_dir, bool overwrite) {
     struct stat a {}, b {};
     if (::fstat(fd, &a) == 0 && ::stat(lock_path_.c_str(), &b) == 0 && a.st_ino == b.st_ino && a.st_dev == b.st_dev) {
       lock_fd_ = fd;
+      register_cleanup(lock_path_);  // an interrupted run leaves no lock file either
       break;
     }
     ::close(fd);
@@ -222,6 +233,7 @@ void OutputDir::release_lock() {
   if (lock_fd_ < 0) return;
   // Unlink while holding the lock; a waiter that opened the old file sees a different inode.
   ::unlink(lock_path_.c_str());
+  unregister_cleanup(lock_path_);
   ::close(lock_fd_);
   lock_fd_ = -1;
 }

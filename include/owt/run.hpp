@@ -29,13 +29,16 @@ struct RunParams {
   TextureParams texture;   ///< the retextured patch and the model atlases (texel size, page size)
   LodParams lod;
   int threads = 0;         ///< worker threads for every stage (0 = all cores)
+  /// Replace a non-empty output folder that is not an earlier owtbuild output (`--overwrite`).
+  bool overwrite = false;
 };
 
 /// What a run produced.
 struct RunOutcome {
   RunReport report;  ///< also written as <output_dir>/report.json
   std::size_t buildings = 0, ok = 0, fallback = 0, failed = 0;
-  /// CONTRACT.md's exit code: 0 when every building has a model, 3 when some failed.
+  /// CONTRACT.md's exit code: 0 when every building has a model, 3 when some failed (a run in
+  /// which every building failed throws instead, see run_pipeline).
   int exit_code() const { return failed > 0 ? 3 : 0; }
 };
 
@@ -43,8 +46,11 @@ struct RunOutcome {
 nlohmann::json run_parameters_json(const RunParams& params);
 
 /// Runs every stage and writes the outputs of CONTRACT.md into params.output_dir.
-/// Throws InputError for bad input, UsageError for bad parameters; on any exception nothing is
-/// left in the output folder.
+/// Before the first stage it checks the input, the bare earth and the output folder, and takes
+/// the output folder (OutputDir: lock, staging beside it, refusal of a foreign non-empty folder
+/// unless `overwrite`). Throws InputError for bad input (also: no surface after remeshing, every
+/// building failed), UsageError for bad parameters or an unusable output folder; on any
+/// exception or interrupt the output folder keeps its previous content and nothing new is left.
 RunOutcome run_pipeline(const RunParams& params);
 
 }  // namespace owt

@@ -2,9 +2,11 @@
 // surface, outputs staged in the output folder and moved into place only when all succeeded.
 #include <owt/run.hpp>
 
+#include <owt/checks.hpp>
 #include <owt/diagnose.hpp>
 #include <owt/error.hpp>
 #include <owt/georef.hpp>
+#include <owt/json_text.hpp>
 #include <owt/log.hpp>
 #include <owt/output.hpp>
 #include <owt/pipeline.hpp>
@@ -88,6 +90,11 @@ nlohmann::json run_parameters_json(const RunParams& p) {
 RunOutcome run_pipeline(const RunParams& given) {
   const RunParams params = with_threads(given);
   if (params.output_dir.empty()) throw UsageError("run: the output folder (-o) is empty");
+  // Every location before the first stage: the input, the bare earth, then the output folder
+  // (locked and staged now, so a second run into it fails at once).
+  check_input_location(params.input, "input");
+  if (!params.bare_earth.empty()) check_input_file(params.bare_earth, "--bare-earth");
+  OutputDir out(params.output_dir, params.overwrite);
   const std::size_t caster_builds_before = RayCaster::builds();
   RunOutcome outcome;
   RunReport& report = outcome.report;
@@ -97,13 +104,13 @@ RunOutcome run_pipeline(const RunParams& given) {
   Ingested in = ingest_stage(params.input, params.ingest, report);
   diagnose_stage(in, params.threads, report);
   const TriangleSoup remeshed = soup_from_mesh(remesh_stage(in.soup, params.remesh, report));
+  check_remeshed(remeshed.num_faces(), params.input, params.remesh.voxel_size);
   const Segmentation segmentation = segment_stage(remeshed, params.bare_earth, params.segment, report);
   // One Source for every stage that reads the input: textures decoded once, one ray caster.
   const Georef georef = in.georef;
   const Source source(std::move(in.soup), georef, params.threads);
   TexturedMesh textured = texture_stage(remeshed, source, params.texture, &segmentation.segment, report);
 
-  OutputDir out(params.output_dir);
   StageTimer write_timer("write");
   auto timed = [&](const char* name, const auto& fn) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -115,7 +122,7 @@ RunOutcome run_pipeline(const RunParams& given) {
   timed("segmented_ply", [&] { write_segmented_ply(out.path("segmented.ply"), remeshed, segmentation); });
   const nlohmann::json extras = georeference_extras(georef);
   if (!extras.empty()) report.extra["georeference"] = extras;
-  timed("textured", [&] { write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump()); });
+  timed("textured", [&] { write_textured_mesh(textured, out.staging_dir(), "textured", dump_json(extras)); });
   report.stages.push_back(write_timer.finish());
 
   auto out_path = [&](const std::string& rel) { return out.path(rel); };
@@ -124,11 +131,18 @@ RunOutcome run_pipeline(const RunParams& given) {
   atlas_params.threads = params.threads;
   plane_atlas_stage(remeshed, segmentation, source, atlas_params, out_path, report);
   LodStageResult lod =
-      lod_stage(remeshed, segmentation, source, georef, params.lod, params.texture, extras.dump(), out_path, report);
+      lod_stage(remeshed, segmentation, source, georef, params.lod, params.texture, dump_json(extras), out_path, report);
   outcome.buildings = lod.models.size();
   outcome.ok = lod.ok;
   outcome.fallback = lod.fallback;
   outcome.failed = lod.failed;
+  if (outcome.failed > 0 && outcome.ok + outcome.fallback == 0) {
+    std::string why;
+    for (const std::string& w : report.stages.back().warnings)
+      if (why.empty()) why = w;
+    throw InputError(params.input, "every one of the " + std::to_string(outcome.failed) +
+                                       " buildings failed, nothing written (first: " + why + ")");
+  }
   report.extra["source_ray_caster_builds"] = source.caster_builds();
   report.extra["ray_caster_builds"] = RayCaster::builds() - caster_builds_before;
   report.extra["source_ray_caster_seconds"] = source.caster_seconds();

@@ -5,6 +5,7 @@
 #include <owt/eval.hpp>
 #include <owt/image.hpp>
 #include <owt/polygon.hpp>
+#include <owt/checks.hpp>
 #include <owt/pipeline.hpp>
 
 #include <cctype>
@@ -60,7 +61,10 @@ Segmentation segment_stage(const TriangleSoup& mesh, const std::string& bare_ear
                            RunReport& report) {
   StageTimer timer("segment");
   std::unique_ptr<BareEarth> given;
-  if (!bare_earth_path.empty()) given = std::make_unique<BareEarth>(read_bare_earth(bare_earth_path, params.bare_earth));
+  if (!bare_earth_path.empty()) {
+    given = std::make_unique<BareEarth>(read_bare_earth(bare_earth_path, params.bare_earth));
+    check_bare_earth_overlap(*given, mesh.bbox(), bare_earth_path);
+  }
   Segmentation s = segment_mesh(mesh, given.get(), params);
   for (const std::string& w : s.warnings) log_warning(w);
   timer.report().counts = segmentation_counts(s);

@@ -13,7 +13,8 @@
 namespace owt {
 
 /// Name of the marker file every folder output contains (".owtbuild-output"): a non-empty folder
-/// without it is not replaced unless asked to (`--overwrite`).
+/// without it (or, from versions before the marker, without a report.json of format
+/// owtbuild-report/*) is not replaced unless asked to (`--overwrite`).
 extern const char* const kOutputMarker;
 
 /// Checks, before any work, that `path` can be written as a file output: not empty, not an

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -73,6 +74,13 @@ void check_parent_writable(const fs::path& parent, const std::string& shown) {
     throw UsageError(shown + ": cannot create its folder: " + p.string() + " is " + kind_of(st));
   if (::access(p.c_str(), W_OK | X_OK) != 0)
     throw UsageError(shown + ": cannot write in " + p.string() + ": " + std::strerror(errno));
+  // access() says yes to root everywhere; creating a file is the real test (read-only mounts,
+  // /proc, /sys).
+  const fs::path probe = p / (".owt-probe-" + unique_suffix());
+  int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) throw UsageError(shown + ": cannot write in " + p.string() + ": " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
 }
 
 // Removes `<stem>.owt-tmp-<pid>-<n><ext>` beside `target` left by processes that no longer run.
@@ -89,6 +97,18 @@ void remove_dead_temporaries(const fs::path& target) {
       fs::remove_all(it->path(), rm);
     }
   }
+}
+
+// The marker, or (outputs of versions before the marker) a run's report.json.
+bool is_owtbuild_output(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir / kOutputMarker, ec)) return true;
+  std::ifstream in(dir / "report.json");
+  if (!in) return false;
+  std::string head(4 << 20, '\0');  // keys are sorted: "format" may follow the building list
+  in.read(&head[0], std::streamsize(head.size()));
+  head.resize(std::size_t(in.gcount()));
+  return head.find("\"owtbuild-report/") != std::string::npos;
 }
 
 }  // namespace
@@ -114,7 +134,7 @@ void check_output_folder(const std::string& path, bool overwrite) {
   if (fs::exists(st)) {
     if (!fs::is_directory(st))
       throw UsageError(path + ": exists and is " + kind_of(st) + "; expected a folder (or a new name)");
-    if (!overwrite && !fs::exists(target / kOutputMarker, ec)) {
+    if (!overwrite && !is_owtbuild_output(target)) {
       fs::directory_iterator it(target, ec);
       if (ec) throw UsageError(path + ": cannot list the folder: " + ec.message());
       if (it != fs::directory_iterator())

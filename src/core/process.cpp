@@ -71,17 +71,15 @@ void watch_signals(sigset_t set) {
   int sig = 0;
   while (sigwait(&set, &sig) != 0) {
   }
-  {
-    std::lock_guard<std::recursive_mutex> lock(registry_mutex());
-    for (const std::string& p : registry()) {
-      std::error_code ec;
-      std::filesystem::remove_all(p, ec);
-    }
-    registry().clear();
-    std::fprintf(stderr, "owtbuild: interrupted by signal %d (%s); unfinished output removed\n", sig,
-                 strsignal(sig));
-    std::fflush(stderr);
+  // The registry stays locked until the process is gone, so no commit can start meanwhile.
+  registry_mutex().lock();
+  for (const std::string& p : registry()) {
+    std::error_code ec;
+    std::filesystem::remove_all(p, ec);
   }
+  registry().clear();
+  std::fprintf(stderr, "owtbuild: interrupted by signal %d (%s); unfinished output removed\n", sig, strsignal(sig));
+  std::fflush(stderr);
   // Die of the signal, as if it had not been caught (exit status 128 + sig for the shell).
   std::signal(sig, SIG_DFL);
   sigset_t one;

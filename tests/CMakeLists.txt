@@ -10,3 +10,12 @@ target_compile_definitions(owt_tests PRIVATE
   OWT_BINARY="$<TARGET_FILE:owtbuild>")
 add_dependencies(owt_tests owtbuild)
 gtest_discover_tests(owt_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# Fault injection, short version (docs/guarantees.md): a few kills of `run` on the sample; the
+# full version is `scripts/fault_inject.py` with its default 24 kill points.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME fault_inject_short
+           COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/fault_inject.py --points 4
+                   --binary $<TARGET_FILE:owtbuild> --extra "--voxel 0.1 --threads 2")
+  set_tests_properties(fault_inject_short PROPERTIES TIMEOUT 300)
+endif()

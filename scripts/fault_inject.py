@@ -53,7 +53,8 @@ def debris(parent):
 def texel_of(folder):
     try:
         with open(os.path.join(folder, "report.json")) as fh:
-            return json.load(fh)["parameters"]["texel"]
+            p = json.load(fh)["parameters"]
+        return p["texture"]["texel"] if "texture" in p else p["texel"]
     except (OSError, ValueError, KeyError):
         return None
 

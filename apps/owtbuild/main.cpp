@@ -1,10 +1,14 @@
 // owtbuild: the command-line front end. It parses flags and composes libowt stages; no
 // algorithm lives here. Exit codes: 0 success, 1 bad input or usage (nothing written),
 // 3 some buildings failed (see report.json).
+#include <owt/checks.hpp>
 #include <owt/diagnose.hpp>
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
+#include <owt/flags.hpp>
 #include <owt/io.hpp>
+#include <owt/json_text.hpp>
+#include <owt/limits.hpp>
 #include <owt/log.hpp>
 #include <owt/output.hpp>
 #include <owt/pipeline.hpp>
@@ -29,30 +33,35 @@ namespace {
 struct CommonFlags {
   int threads = 0;
   bool quiet = false, verbose = false;
+  std::string max_memory;
 };
 
+// A CLI11 check with owtbuild's messages: "'abc': not a number" or "'1e308': out of range,
+// expected 0.0001 to 1000" (CLI11's own checks call both "out of range" and print 300 digits).
+CLI::Validator number_in(double lo, double hi, bool integer = false) {
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        try {
+          if (integer) owt::parse_int_flag("", s, int(lo), int(hi));
+          else owt::parse_number_flag("", s, lo, hi);
+        } catch (const owt::UsageError& e) {
+          return e.what();
+        }
+        return {};
+      },
+      "");
+}
+
 void add_common(CLI::App* cmd, CommonFlags& f) {
-  cmd->add_option("--threads", f.threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", f.threads, "worker threads (default: all cores)")->check(number_in(0, 1 << 20, true));
+  cmd->add_option("--max-memory", f.max_memory, "memory budget, e.g. 8G (default: 75% of RAM)");
   cmd->add_flag("--quiet", f.quiet, "print only errors");
   cmd->add_flag("--verbose", f.verbose, "print more detail");
 }
 
-std::optional<std::array<double, 4>> parse_aoi(const std::string& s) {
-  if (s.empty()) return std::nullopt;
-  std::array<double, 4> a{};
-  std::string t = s;
-  for (char& c : t)
-    if (c == ',') c = ' ';
-  std::istringstream in(t);
-  std::string rest;
-  if (!(in >> a[0] >> a[1] >> a[2] >> a[3]) || (in >> rest))
-    throw owt::UsageError("--aoi '" + s + "': expected xmin,ymin,xmax,ymax");
-  return a;
-}
-
 owt::IngestParams ingest_params(const std::string& aoi, int threads) {
   owt::IngestParams p;
-  p.aoi = parse_aoi(aoi);
+  p.aoi = owt::parse_aoi(aoi);
   p.threads = threads;
   return p;
 }
@@ -61,6 +70,7 @@ owt::IngestParams ingest_params(const std::string& aoi, int threads) {
 
 int main(int argc, char** argv) {
   owt::reexec_with_huge_page_malloc(argv);
+  owt::install_signal_cleanup();
   CLI::App app{"owtbuild: raw photogrammetry (iTwin Capture productions) to clean low-poly building models"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "owtbuild 0.1.0");
@@ -101,13 +111,12 @@ int main(int argc, char** argv) {
   // remesh
   auto* rem = app.add_subcommand("remesh", "ingest + open-surface voxel remesh + keep the largest component");
   owt::RemeshParams remesh_params;
-  std::string rem_input, rem_out, rem_aoi, max_memory, sign_method = "plane_vote", band_method = "exact";
+  std::string rem_input, rem_out, rem_aoi, sign_method = "plane_vote", band_method = "exact";
   rem->add_option("input", rem_input, "production folder, metadata.xml or mesh file")->required();
   rem->add_option("-o,--output", rem_out, "output .ply")->required();
   auto add_remesh_flags = [&](CLI::App* cmd) {
     cmd->add_option("--voxel", remesh_params.voxel_size, "voxel size in metres (default 0.05)")
-        ->check(CLI::PositiveNumber);
-    cmd->add_option("--max-memory", max_memory, "memory budget, e.g. 8G (default: 75% of RAM)");
+        ->check(number_in(1e-4, 1000));
     cmd->add_option("--sign", sign_method, "sign estimator: plane_vote | winding_number")
         ->check(CLI::IsMember({"plane_vote", "winding_number"}));
     cmd->add_option("--band", band_method, "unsigned distance band: exact (default) | openvdb (meshToVolume)")
@@ -151,9 +160,12 @@ int main(int argc, char** argv) {
   tex->add_option("mesh", tex_input, "mesh to texture (e.g. remeshed.ply)")->required();
   tex->add_option("--source", tex_source, "the textured source: production folder or mesh file")->required();
   tex->add_option("-o,--output", tex_out, "output folder (textured.obj/.mtl/_atlas*.png, textured.glb)")->required();
+  bool overwrite = false;
+  const char* overwrite_help = "replace a non-empty output folder that is not an earlier owtbuild output";
+  tex->add_flag("--overwrite", overwrite, overwrite_help);
   auto add_texture_flags = [&](CLI::App* cmd) {
     cmd->add_option("--texel", texture_params.texel_size, "texel size in metres (default 0.02)")
-        ->check(CLI::PositiveNumber);
+        ->check(number_in(1e-4, 100));
     cmd->add_option("--page-size", texture_params.page_size, "atlas page size in texels (default 4096)")
         ->check(CLI::Range(64, 16384));
   };
@@ -165,6 +177,7 @@ int main(int argc, char** argv) {
   std::string run_input, run_out, run_aoi;
   run->add_option("input", run_input, "production folder, metadata.xml or mesh file")->required();
   run->add_option("-o,--output", run_out, "output folder")->required();
+  run->add_flag("--overwrite", overwrite, overwrite_help);
   run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
   std::string run_formats = "all";
   run->add_option("--formats", run_formats, "outputs to write: glb,obj,cityjson,3dtiles,flt,html (default: all)");
@@ -195,11 +208,21 @@ int main(int argc, char** argv) {
 
   owt::set_verbosity(common.quiet ? owt::Verbosity::quiet
                                   : (common.verbose ? owt::Verbosity::verbose : owt::Verbosity::normal));
+  {
+    std::string warning;
+    common.threads = owt::clamp_threads(common.threads, &warning);
+    if (!warning.empty()) owt::log_warning(warning);
+  }
   std::unique_ptr<tbb::global_control> thread_limit;
   if (common.threads > 0)
     thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                          std::size_t(common.threads));
   try {
+    // One budget for everything read and decoded (files, textures) and for the remesh grid.
+    if (!common.max_memory.empty()) {
+      remesh_params.max_memory_bytes = owt::parse_memory_size(common.max_memory);
+      owt::set_memory_budget_bytes(remesh_params.max_memory_bytes);
+    }
     if (*info) {
       const owt::IngestParams ip = ingest_params(info_aoi, common.threads);
       owt::Ingested in = owt::read_input(info_input, ip);
@@ -210,7 +233,7 @@ int main(int argc, char** argv) {
       dp.self_intersections = !info_no_si;
       owt::MeshDiagnostics d = owt::inspect(in.soup, dp);
       if (info_json)
-        std::cout << owt::info_to_json(in, d).dump(1) << std::endl;
+        std::cout << owt::dump_json(owt::info_to_json(in, d), 1) << std::endl;
       else
         std::cout << owt::info_to_text(in, d);
       return 0;
@@ -226,18 +249,20 @@ int main(int argc, char** argv) {
       eval_params.distance.threads = common.threads;
       nlohmann::json j = owt::evaluate(eval_result, eval_params);
       if (!eval_out.empty()) owt::write_json_file(eval_out, j);
-      std::cout << j.dump(1) << std::endl;
+      std::cout << owt::dump_json(j, 1) << std::endl;
       return 0;
     }
     remesh_params.threads = common.threads;
     remesh_params.sign = sign_method == "winding_number" ? owt::SignMethod::winding_number : owt::SignMethod::plane_vote;
     remesh_params.band = band_method == "openvdb" ? owt::BandMethod::openvdb : owt::BandMethod::exact;
-    if (!max_memory.empty()) remesh_params.max_memory_bytes = owt::parse_memory_size(max_memory);
     if (*rem) {
+      owt::check_input_location(rem_input, "input");
+      owt::check_output_file(rem_out);
       owt::RunReport report;
       const owt::IngestParams ip = ingest_params(rem_aoi, common.threads);
       owt::Ingested in = owt::ingest_stage(rem_input, ip, report);
       owt::SurfaceMesh mesh = owt::remesh_stage(in.soup, remesh_params, report);
+      owt::check_remeshed(mesh.n_faces(), rem_input, remesh_params.voxel_size);
       owt::write_ply(rem_out, owt::soup_from_mesh(mesh));
       owt::log_info("remesh: wrote " + rem_out);
       return 0;
@@ -256,6 +281,9 @@ int main(int argc, char** argv) {
     segment_params.refine = owt::parse_refine_method(refine);
     texture_params.threads = common.threads;
     if (*seg) {
+      owt::check_input_location(seg_input, "input");
+      if (!bare_earth.empty()) owt::check_input_file(bare_earth, "--bare-earth");
+      owt::check_output_file(seg_out);
       owt::RunReport report;
       owt::Ingested in = owt::ingest_stage(seg_input, owt::IngestParams{}, report);
       owt::Surface surface = owt::make_surface(std::move(in.soup), common.threads);
@@ -265,13 +293,17 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*tex) {
+      owt::check_input_location(tex_input, "input");
+      owt::check_input_location(tex_source, "--source");
+      owt::OutputDir out(tex_out, overwrite);
       owt::RunReport report;
       owt::Ingested mesh = owt::ingest_stage(tex_input, owt::IngestParams{}, report);
       owt::Ingested source_input = owt::ingest_stage(tex_source, ingest_params("", common.threads), report);
+      owt::check_source_overlap(source_input.soup.bbox(), mesh.soup.bbox(),
+                                std::max(1.0, texture_params.ray_distance), tex_source);
       const owt::Source source(std::move(source_input.soup), source_input.georef, common.threads);
       const owt::Surface surface = owt::make_surface(std::move(mesh.soup), common.threads);
       owt::TexturedMesh tm = owt::texture_stage(surface, source, texture_params, report);
-      owt::OutputDir out(tex_out);
       owt::write_textured_mesh(tm, out.staging_dir(), "textured");
       out.commit();
       owt::log_info("texture: wrote " + tex_out + "/textured.obj and textured.glb");
@@ -291,6 +323,7 @@ int main(int argc, char** argv) {
       rp.texture = texture_params;
       rp.formats = owt::parse_formats(run_formats);
       rp.threads = common.threads;
+      rp.overwrite = overwrite;
       const owt::RunOutcome outcome = owt::run_pipeline(rp);
       owt::log_info("run: wrote " + run_out +
                     " (remeshed.ply, segmented.ply, textured.*, buildings/<id>/model.* and planes.*, buildings.city.json, report.json)");
@@ -303,7 +336,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
     return 1;
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "owtbuild: error: out of memory\n");
+    const std::string& input = *info ? info_input : *rem ? rem_input : *seg ? seg_input : *tex ? tex_input
+                             : *run ? run_input : *eval ? eval_result : synth_out;
+    std::fprintf(stderr, "owtbuild: error: %s: out of memory (budget %s; lower --max-memory or crop with --aoi)\n",
+                 input.c_str(), owt::format_bytes(owt::memory_budget_bytes()).c_str());
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "owtbuild: error: %s\n", e.what());

@@ -5,6 +5,7 @@
 #include <owt/distance.hpp>
 #include <owt/image.hpp>
 #include <owt/polygon.hpp>
+#include <owt/checks.hpp>
 #include <owt/pipeline.hpp>
 
 #include <cctype>
@@ -60,7 +61,10 @@ void segment_stage(Surface& surface, const std::string& bare_earth_path, const S
                    RunReport& report) {
   StageTimer timer("segment");
   std::unique_ptr<BareEarth> given;
-  if (!bare_earth_path.empty()) given = std::make_unique<BareEarth>(read_bare_earth(bare_earth_path, params.bare_earth));
+  if (!bare_earth_path.empty()) {
+    given = std::make_unique<BareEarth>(read_bare_earth(bare_earth_path, params.bare_earth));
+    check_bare_earth_overlap(*given, surface.mesh.bbox(), bare_earth_path);
+  }
   surface.segmentation = segment_mesh(surface.mesh, given.get(), params, &surface.adjacency);
   const Segmentation& s = surface.segmentation;
   for (const std::string& w : s.warnings) log_warning(w);

@@ -196,7 +196,7 @@ std::string lod_detail::assemble(BuildingModel& m, const std::vector<Vec3>& corn
 namespace {
 using lod_detail::assemble;
 
-using UnionFind = owt::UnionFind<int>;
+
 
 /// The floor height of building b: the ground_quantile of the heights of its edges against
 /// ground faces (against anything outside the building when none); *seam_median their median.
@@ -375,7 +375,7 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
     for (int r : corner_key[c]) pl.push_back(plane_of(r));
     solved[c] = solve_corner(pl, mesh_pos[c], prm.corner_regularization);
   }
-  UnionFind uf(nc);
+  UnionFind<int> uf(nc);
   for (std::size_t i = 0; i < nc; ++i)
     for (std::size_t j = i + 1; j < nc; ++j)
       if (norm(solved[i] - solved[j]) < prm.corner_merge_distance) uf.unite(int(i), int(j));
@@ -665,7 +665,7 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
       area[fseg[f]] += ar;
     }
     const double cos_max = std::cos(params.coplanar_angle_deg * M_PI / 180.0);
-    UnionFind groups(np);
+    UnionFind<int> groups(np);
     for (std::size_t f = 0; f < nf; ++f) {
       if (fseg[f] < 0) continue;
       for (int k = 0; k < 3; ++k) {

@@ -76,13 +76,13 @@ std::size_t tiles_stage(const Georef& georef, const std::vector<BuildingModel>& 
   TilesetInput in;
   in.georef = georef;
   for (const BuildingModel& m : models) {
-    if (m.status == "failed" || m.solid.num_faces() == 0) continue;
+    if (m.status == ModelStatus::failed || m.solid.num_faces() == 0) continue;
     const std::string glb = "buildings/" + std::to_string(m.id) + "/model.glb";
     std::error_code ec;
     if (!fs::exists(out(glb), ec)) continue;
     TilesetBuilding b;
     b.id = m.id;
-    b.status = m.status;
+    b.status = to_string(m.status);
     b.reason = m.reason;
     b.box = m.solid.bbox();
     if (buildings.is_array())
@@ -147,7 +147,7 @@ std::size_t openflight_stage(const std::vector<BuildingModel>& models, const Out
   for (const BuildingModel& m : models) {
     const std::string dir = "buildings/" + std::to_string(m.id) + "/";
     std::error_code ec;
-    if (m.status == "failed" || !fs::exists(out(dir + "model.obj"), ec)) continue;
+    if (m.status == ModelStatus::failed || !fs::exists(out(dir + "model.obj"), ec)) continue;
     try {
       std::vector<std::string> warnings;
       const TriangleSoup soup = read_obj(out(dir + "model.obj"), &warnings);

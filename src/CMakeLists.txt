@@ -10,7 +10,8 @@ file(GLOB OWT_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/lod/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/synth/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/site/*.cpp)
 add_library(owt STATIC ${OWT_SOURCES})
 target_include_directories(owt PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} /usr/include/stb)
 target_compile_options(owt PRIVATE -Wall -Wextra -Wno-unused-parameter)

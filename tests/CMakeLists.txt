@@ -7,6 +7,7 @@ target_link_libraries(owt_tests PRIVATE owt GTest::gtest GTest::gtest_main nlohm
 target_compile_definitions(owt_tests PRIVATE
   OWT_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   OWT_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-  OWT_BINARY="$<TARGET_FILE:owtbuild>")
+  OWT_BINARY="$<TARGET_FILE:owtbuild>"
+  OWT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(owt_tests owtbuild)
 gtest_discover_tests(owt_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -12,12 +12,14 @@
 #include <owt/remesh.hpp>
 #include <owt/report.hpp>
 #include <owt/run.hpp>
+#include <owt/site.hpp>
 #include <owt/synth.hpp>
 
 #include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -82,8 +84,10 @@ int main(int argc, char** argv) {
   std::string synth_out;
   synth->add_option("--seed", synth_params.seed, "random seed")->required();
   synth->add_option("-o,--output", synth_out, "output folder")->required();
-  synth->add_option("--preset", synth_params.preset, "tiny | easy | hard | bench")
-      ->check(CLI::IsMember({"tiny", "easy", "hard", "bench"}));
+  synth->add_option("--preset", synth_params.preset, "tiny | easy | hard | bench | site")
+      ->check(CLI::IsMember({"tiny", "easy", "hard", "bench", "site"}));
+  synth->add_option("--size", synth_params.size, "site preset: side of the square site in metres (default 120)")
+      ->check(CLI::Range(40.0, 5000.0));
   add_common(synth, common);
 
   // eval
@@ -153,12 +157,52 @@ int main(int argc, char** argv) {
   auto* run = app.add_subcommand("run", "every stage, in order");
   std::string run_input, run_out, run_aoi;
   run->add_option("input", run_input, "production folder, metadata.xml or mesh file")->required();
-  run->add_option("-o,--output", run_out, "output folder")->required();
+  std::string run_plan;
+  int run_tile = -1;
+  auto* run_out_opt = run->add_option("-o,--output", run_out, "output folder (not with --plan)");
   run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  run->add_option("--plan", run_plan, "site plan.json (owtbuild plan): run one processing tile into <site>/tiles/<k>/");
+  run->add_option("--tile", run_tile, "tile index of --plan")->check(CLI::NonNegativeNumber);
   add_remesh_flags(run);
   add_segment_flags(run);
   add_texture_flags(run);
   add_common(run, common);
+
+  // plan / merge / batch (whole sites, owt/site.hpp)
+  auto* plan_cmd = app.add_subcommand("plan", "split a site into square processing tiles with a halo (plan.json)");
+  std::string plan_input, plan_out;
+  owt::PlanParams plan_params;
+  plan_cmd->add_option("input", plan_input, "production folder, metadata.xml or mesh file")->required();
+  plan_cmd->add_option("-o,--output", plan_out, "site folder (plan.json is written there)")->required();
+  auto add_plan_flags = [&](CLI::App* cmd) {
+    cmd->add_option("--tile", plan_params.tile, "processing tile side in metres (default: from the memory budget)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--halo", plan_params.halo, "halo in metres around each tile (default 20; > largest building half-size)")
+        ->check(CLI::NonNegativeNumber);
+  };
+  add_plan_flags(plan_cmd);
+  plan_cmd->add_option("--voxel", plan_params.voxel, "voxel the tile size is chosen for (default 0.05)")
+      ->check(CLI::PositiveNumber);
+  plan_cmd->add_option("--max-memory", max_memory, "memory budget per tile process, e.g. 4G (default: 75% of RAM)");
+  add_common(plan_cmd, common);
+  auto* merge_cmd = app.add_subcommand("merge", "join the tiles of a site into one output");
+  std::string merge_dir;
+  merge_cmd->add_option("site_dir", merge_dir, "site folder (with plan.json and tiles/)")->required();
+  add_common(merge_cmd, common);
+  auto* batch_cmd = app.add_subcommand("batch", "plan, run and merge every production below a folder (locked, resumable)");
+  owt::BatchParams batch_params;
+  std::string mem_per_tile;
+  batch_cmd->add_option("sites_root", batch_params.sites_root, "folder with productions below it")->required();
+  batch_cmd->add_option("-o,--output", batch_params.out_root, "output root (<out>/<site>/, batch.json)")->required();
+  batch_cmd->add_option("--scheduler", batch_params.scheduler, "local (default) | slurm")
+      ->check(CLI::IsMember({"local", "slurm"}));
+  batch_cmd->add_option("--partition", batch_params.partition, "slurm partition");
+  batch_cmd->add_option("--mem-per-tile", mem_per_tile, "memory per tile process, e.g. 4G (slurm --mem; local parallelism)");
+  batch_cmd->add_option("--parallel", batch_params.parallel, "local: tile processes at once (default: from memory)");
+  add_plan_flags(batch_cmd);
+  add_remesh_flags(batch_cmd);
+  add_texture_flags(batch_cmd);
+  add_common(batch_cmd, common);
 
   try {
     app.parse(argc, argv);
@@ -246,7 +290,72 @@ int main(int argc, char** argv) {
       owt::log_info("texture: wrote " + tex_out + "/textured.obj and textured.glb");
       return 0;
     }
+    if (*plan_cmd) {
+      if (!max_memory.empty()) plan_params.memory_budget = owt::parse_memory_size(max_memory);
+      const owt::SitePlan plan = owt::make_plan(plan_input, plan_params);
+      const std::string path = owt::write_plan(plan, plan_out);
+      owt::log_info("plan: " + std::to_string(plan.tiles.size()) + " tiles of " + std::to_string(plan.tile) +
+                    " m with a " + std::to_string(plan.halo) + " m halo -> " + path);
+      return 0;
+    }
+    if (*merge_cmd) {
+      const owt::MergeResult m = owt::merge_site(merge_dir);
+      owt::log_info("merge: " + std::to_string(m.tiles) + " tiles, " + std::to_string(m.buildings) + " buildings (" +
+                    std::to_string(m.failed) + " failed), " + std::to_string(m.ground_faces) + " ground faces -> " + merge_dir);
+      return m.failed > 0 ? 3 : 0;
+    }
+    if (*batch_cmd) {
+      // The tile processes get the same flags; the manifests hash the parameters they make.
+      owt::RunParams rp;
+      rp.remesh = remesh_params;
+      rp.segment = segment_params;
+      rp.texture = texture_params;
+      batch_params.parameters = owt::run_parameters_json(rp);
+      auto flag = [&](const char* name, double v) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.17g", v);
+        batch_params.run_flags.insert(batch_params.run_flags.end(), {name, buf});
+      };
+      flag("--voxel", remesh_params.voxel_size);
+      flag("--texel", texture_params.texel_size);
+      batch_params.run_flags.insert(batch_params.run_flags.end(), {"--page-size", std::to_string(texture_params.page_size),
+                                                                   "--sign", sign_method, "--band", band_method});
+      if (!max_memory.empty()) batch_params.run_flags.insert(batch_params.run_flags.end(), {"--max-memory", max_memory});
+      if (remesh_params.keep_components_above > 0)
+        batch_params.run_flags.insert(batch_params.run_flags.end(),
+                                      {"--keep-components-above", std::to_string(remesh_params.keep_components_above)});
+      plan_params.voxel = remesh_params.voxel_size;
+      if (!mem_per_tile.empty()) {
+        batch_params.mem_per_tile = owt::parse_memory_size(mem_per_tile);
+        plan_params.memory_budget = batch_params.mem_per_tile;
+      }
+      batch_params.plan = plan_params;
+      batch_params.threads = common.threads;
+      batch_params.owtbuild = std::filesystem::read_symlink("/proc/self/exe").string();
+      const owt::BatchResult br = owt::run_batch(batch_params);
+      return br.exit_code;
+    }
+    if (*run && !run_plan.empty()) {
+      if (run_tile < 0) throw owt::UsageError("run: --plan needs --tile <k>");
+      if (run_out_opt->count() > 0 || !run_aoi.empty())
+        throw owt::UsageError("run: --plan writes into <site>/tiles/<k>/ and sets the AOI; drop -o / --aoi");
+      owt::RunParams rp;
+      rp.input = run_input;
+      rp.ingest = ingest_params("", common.threads);
+      rp.remesh = remesh_params;
+      rp.bare_earth = bare_earth;
+      rp.segment = segment_params;
+      rp.texture = texture_params;
+      rp.threads = common.threads;
+      const owt::SitePlan plan = owt::read_plan(run_plan);
+      const std::string site_dir = std::filesystem::path(run_plan).parent_path().string();
+      const owt::RunOutcome outcome = owt::run_plan_tile(rp, plan, run_tile, site_dir.empty() ? "." : site_dir);
+      owt::log_info("run: tile " + std::to_string(run_tile) + ": " + std::to_string(outcome.buildings) +
+                    " buildings -> " + site_dir + "/tiles/" + std::to_string(run_tile));
+      return outcome.exit_code();
+    }
     if (*run) {
+      if (run_out.empty()) throw owt::UsageError("run: -o <outdir> is required");
       owt::RunParams rp;
       rp.input = run_input;
       rp.output_dir = run_out;

@@ -44,7 +44,8 @@ TexturedMesh texture_stage(const TriangleSoup& mesh, const Source& source, const
 /// OutputDir). Returns the number of atlases written.
 std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
                               const PlaneAtlasParams& params,
-                              const std::function<std::string(const std::string&)>& out, RunReport& report);
+                              const std::function<std::string(const std::string&)>& out, RunReport& report,
+                              const std::vector<char>* keep = nullptr);
 
 /// What the low-poly stage produced.
 struct LodStageResult {
@@ -57,11 +58,13 @@ struct LodStageResult {
 /// model by baking from `source`, and writes `buildings/<id>/model.obj/.mtl/_atlas0.png`,
 /// `model.glb` (extras: georeference) and `buildings.city.json` through `out`. Per-building
 /// status, reason, polygon/face counts and distance to the remeshed building surface go into
-/// report.extra["buildings"].
+/// report.extra["buildings"]. `keep` (per building id, optional): only buildings with a
+/// non-zero entry are modelled, written and reported (site tiles, owt/site.hpp).
 LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
                          const Georef& georef, const LodParams& params,
                          const TextureParams& texture, const std::string& extras_json,
-                         const std::function<std::string(const std::string&)>& out, RunReport& report);
+                         const std::function<std::string(const std::string&)>& out, RunReport& report,
+                         const std::vector<char>* keep = nullptr);
 
 /// Parses a memory size: bytes, or a number with K/M/G/T suffix (powers of 1024), e.g. "12G".
 /// Throws UsageError.

@@ -12,7 +12,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <cstddef>
+#include <optional>
+#include <vector>
 #include <string>
 
 namespace owt {
@@ -29,12 +32,17 @@ struct RunParams {
   TextureParams texture;   ///< the retextured patch and the model atlases (texel size, page size)
   LodParams lod;
   int threads = 0;         ///< worker threads for every stage (0 = all cores)
+  /// Site tiles (owt/site.hpp): keep only the buildings whose footprint centre lies in this
+  /// half-open square xmin,ymin,xmax,ymax; the others get no model, atlas or CityJSON object.
+  std::optional<std::array<double, 4>> own_xy;
 };
 
 /// What a run produced.
 struct RunOutcome {
   RunReport report;  ///< also written as <output_dir>/report.json
   std::size_t buildings = 0, ok = 0, fallback = 0, failed = 0;
+  /// With own_xy: owned buildings whose faces reach the AOI border (cut by the halo).
+  std::vector<int> cut_owned;
   /// CONTRACT.md's exit code: 0 when every building has a model, 3 when some failed.
   int exit_code() const { return failed > 0 ? 3 : 0; }
 };

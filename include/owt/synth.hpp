@@ -24,8 +24,12 @@ namespace owt {
 struct SynthParams {
   uint64_t seed = 1;
   /// "tiny" (a few thousand faces, for unit tests), "easy" (~100k), "hard" (~200k, more defects,
-  /// steeper terrain, complex footprints), "bench" (~1M faces).
+  /// steeper terrain, complex footprints), "bench" (~1M faces), "site" (a whole capture site of
+  /// `size` metres, rolling terrain, tens to hundreds of buildings on a jittered grid).
   std::string preset = "easy";
+  /// "site" only: side of the square domain in metres (0 = 120); one building per 20 m grid node
+  /// (jittered), so buildings straddle processing-tile borders at multiples of 20 m.
+  double size = 0;
   int threads = 0;  ///< worker threads (0 = all cores); the output does not depend on it
 };
 

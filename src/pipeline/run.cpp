@@ -8,6 +8,7 @@
 #include <owt/log.hpp>
 #include <owt/output.hpp>
 #include <owt/pipeline.hpp>
+#include <owt/site.hpp>
 #include <owt/source.hpp>
 
 #include <chrono>
@@ -42,8 +43,11 @@ nlohmann::json run_parameters_json(const RunParams& p) {
   const SegmentParams& s = p.segment;
   const TextureParams& t = p.texture;
   const LodParams& l = p.lod;
+  nlohmann::json own = nullptr;
+  if (p.own_xy) own = {(*p.own_xy)[0], (*p.own_xy)[1], (*p.own_xy)[2], (*p.own_xy)[3]};
   return {{"input", p.input},
           {"aoi", aoi},
+          {"own_xy", own},
           {"threads", p.threads},
           {"remesh",
            {{"voxel", r.voxel_size},
@@ -118,13 +122,24 @@ RunOutcome run_pipeline(const RunParams& given) {
   timed("textured", [&] { write_textured_mesh(textured, out.staging_dir(), "textured", extras.dump()); });
   report.stages.push_back(write_timer.finish());
 
+  // Site tile: only the buildings whose footprint centre lies in the tile's own square.
+  std::vector<char> owned;
+  if (params.own_xy) {
+    owned = owned_buildings(remeshed, segmentation, *params.own_xy, params.ingest.aoi, 1.0, &outcome.cut_owned);
+    std::size_t kept = 0;
+    for (char c : owned) kept += c ? 1 : 0;
+    report.extra["site_tile"] = {{"own_xy", *params.own_xy}, {"buildings_seen", owned.size()},
+                                 {"buildings_owned", kept}, {"owned_cut_by_halo", outcome.cut_owned}};
+  }
+  const std::vector<char>* keep = params.own_xy ? &owned : nullptr;
   auto out_path = [&](const std::string& rel) { return out.path(rel); };
   PlaneAtlasParams atlas_params;
   atlas_params.texel_size = params.texture.texel_size;
   atlas_params.threads = params.threads;
-  plane_atlas_stage(remeshed, segmentation, source, atlas_params, out_path, report);
+  plane_atlas_stage(remeshed, segmentation, source, atlas_params, out_path, report, keep);
   LodStageResult lod =
-      lod_stage(remeshed, segmentation, source, georef, params.lod, params.texture, extras.dump(), out_path, report);
+      lod_stage(remeshed, segmentation, source, georef, params.lod, params.texture, extras.dump(), out_path, report,
+                keep);
   outcome.buildings = lod.models.size();
   outcome.ok = lod.ok;
   outcome.fallback = lod.fallback;

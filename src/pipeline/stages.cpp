@@ -7,6 +7,7 @@
 #include <owt/polygon.hpp>
 #include <owt/pipeline.hpp>
 
+#include <algorithm>
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
@@ -103,7 +104,8 @@ TexturedMesh texture_stage(const TriangleSoup& mesh, const Source& source, const
 
 std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
                               const PlaneAtlasParams& params,
-                              const std::function<std::string(const std::string&)>& out, RunReport& report) {
+                              const std::function<std::string(const std::string&)>& out, RunReport& report,
+                              const std::vector<char>* keep) {
   StageTimer timer("plane_atlas");
   std::vector<std::vector<uint32_t>> faces_of(seg.buildings);
   for (std::size_t f = 0; f < seg.building.size(); ++f)
@@ -111,6 +113,7 @@ std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg,
       faces_of[std::size_t(seg.building[f])].push_back(uint32_t(f));
   std::size_t written = 0, planes = 0;
   for (std::size_t b = 0; b < faces_of.size(); ++b) {
+    if (keep && (b >= keep->size() || !(*keep)[b])) continue;
     std::vector<AtlasPlane> major = major_planes(mesh, seg.label, seg.segment, &faces_of[b], params);
     if (major.empty()) {
       timer.report().warnings.push_back("building " + std::to_string(b) + ": no major plane for the artist atlas");
@@ -131,10 +134,17 @@ std::size_t plane_atlas_stage(const TriangleSoup& mesh, const Segmentation& seg,
 LodStageResult lod_stage(const TriangleSoup& mesh, const Segmentation& seg, const Source& source,
                          const Georef& georef, const LodParams& params,
                          const TextureParams& texture, const std::string& extras_json,
-                         const std::function<std::string(const std::string&)>& out, RunReport& report) {
+                         const std::function<std::string(const std::string&)>& out, RunReport& report,
+                         const std::vector<char>* keep) {
   StageTimer timer("lod");
   LodStageResult res;
   res.models = build_models(mesh, seg, params);
+  if (keep)
+    res.models.erase(std::remove_if(res.models.begin(), res.models.end(),
+                                    [&](const BuildingModel& m) {
+                                      return m.id < 0 || std::size_t(m.id) >= keep->size() || !(*keep)[std::size_t(m.id)];
+                                    }),
+                     res.models.end());
   const std::vector<TriangleSoup> building_surfaces = split_by_face_group(mesh, seg.building, seg.buildings);
   nlohmann::json buildings = nlohmann::json::array();
   std::size_t polygons = 0;

@@ -19,7 +19,7 @@
 namespace owt {
 namespace remesh_detail {
 
-CentredSoup centre_soup(const TriangleSoup& soup) {
+CentredSoup centre_soup(const TriangleSoup& soup, double grid) {
   CentredSoup c;
   Box3 b;
   const std::size_t nv = soup.positions.size();
@@ -39,6 +39,11 @@ CentredSoup centre_soup(const TriangleSoup& soup) {
   }
   if (keep.empty()) return c;
   c.centre = (b.min + b.max) * 0.5;
+  // On a multiple of the voxel size, the lattice lies at the same world positions for any crop
+  // of the same input, so overlapping site tiles (owt/site.hpp) remesh their overlap alike.
+  if (grid > 0)
+    c.centre = {std::round(c.centre.x / grid) * grid, std::round(c.centre.y / grid) * grid,
+                std::round(c.centre.z / grid) * grid};
   std::vector<uint32_t> id(nv, UINT32_MAX);
   for (std::size_t i = 0; i < nv; ++i)
     if (used[i]) {
@@ -154,7 +159,7 @@ RemeshResult remesh(const TriangleSoup& soup, const RemeshParams& params) {
 
   tbb::task_arena arena(params.threads > 0 ? params.threads : tbb::task_arena::automatic);
   arena.execute([&] {
-    CentredSoup cs = centre_soup(soup);
+    CentredSoup cs = centre_soup(soup, params.voxel_size);
     if (cs.tris.empty()) {
       res.warnings.push_back("remesh: the input has no non-degenerate faces; the mesh is empty");
       return;

@@ -17,7 +17,7 @@ struct CentredSoup {
   std::vector<F3> pos;
   std::vector<Tri> tris;
 };
-CentredSoup centre_soup(const TriangleSoup& soup);
+CentredSoup centre_soup(const TriangleSoup& soup, double grid = 0);
 
 /// Query points (centred coordinates) grouped into spatially compact blocks (one VDB leaf each):
 /// block b holds points [block_begin[b], block_begin[b+1]).

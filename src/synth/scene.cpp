@@ -56,9 +56,31 @@ Preset get_preset(const std::string& name) {
     p.texel = 0.03;
     p.floaters = 6;
     p.sinkers = 2;
+  } else if (name == "site") {
+    return site_preset(120);
   } else {
-    throw UsageError("unknown synth preset '" + name + "' (expected tiny, easy, hard or bench)");
+    throw UsageError("unknown synth preset '" + name + "' (expected tiny, easy, hard, bench or site)");
   }
+  return p;
+}
+
+Preset site_preset(double size) {
+  if (!(size >= 40 && size <= 5000)) throw UsageError("synth: --size must be in [40, 5000] metres for the site preset");
+  Preset p;
+  p.name = "site";
+  p.tiles_x = p.tiles_y = std::max(1, int(std::lround(size / 30.0)));
+  p.tile_size = size / p.tiles_x;
+  p.edge = 0.4;
+  p.complex_shapes = true;
+  p.max_slope = 0.04;
+  p.relief = 2.0;
+  p.holes_per_tile = 1;
+  p.bowties_per_tile = 0;
+  p.sinkers = 0;
+  p.floaters = 0;
+  p.max_height = 10;
+  p.grid_spacing = 20;
+  p.grid_jitter = 1.5;
   return p;
 }
 
@@ -467,6 +489,16 @@ Scene make_scene(uint64_t seed, const Preset& preset) {
   int nb = rng.range(preset.min_buildings, preset.max_buildings);
   double r1 = 4.0 + 20.0 * preset.max_slope;
   const double margin = 3.0;
+  // Site preset: one building per inner node of a grid (nodes at multiples of grid_spacing).
+  const bool grid = preset.grid_spacing > 0;
+  int grid_nx = 0;
+  if (grid) {
+    grid_nx = std::max(0, int(std::ceil(sc.size_x / preset.grid_spacing)) - 1);
+    const int grid_ny = std::max(0, int(std::ceil(sc.size_y / preset.grid_spacing)) - 1);
+    nb = grid_nx * grid_ny;
+    r1 = 3.0;
+    G.roads.clear();
+  }
   for (int k = 0; k < nb; ++k) {
     bool placed = false;
     for (int attempt = 0; attempt < 400 && !placed; ++attempt) {
@@ -478,6 +510,9 @@ Scene make_scene(uint64_t seed, const Preset& preset) {
       if (preset.name == "tiny") {
         a = br.uniform(4.0, 6.0);
         b = br.uniform(3.0, 4.5);
+      } else if (grid) {
+        a = br.uniform(3.5, 5.5);
+        b = br.uniform(2.5, std::min(4.0, a - 0.5));
       } else {
         a = br.uniform(5.5, 11.0);
         b = br.uniform(4.0, std::min(8.0, a - 1.0));
@@ -505,6 +540,13 @@ Scene make_scene(uint64_t seed, const Preset& preset) {
       if (eave < 2.8) continue;
       double R = std::hypot(a, b);
       double cx = br.uniform(margin + R, sc.size_x - margin - R), cy = br.uniform(margin + R, sc.size_y - margin - R);
+      if (grid) {
+        if (shape != "rect") a = std::min(a, 6.0), b = std::min(b, 5.0);
+        R = std::hypot(a, b);
+        cx = preset.grid_spacing * (1 + k % grid_nx) + br.uniform(-preset.grid_jitter, preset.grid_jitter);
+        cy = preset.grid_spacing * (1 + k / grid_nx) + br.uniform(-preset.grid_jitter, preset.grid_jitter);
+        if (cx - R < margin || cy - R < margin || cx + R > sc.size_x - margin || cy + R > sc.size_y - margin) break;
+      }
       if (sc.size_x - 2 * (margin + R) < 0 || sc.size_y - 2 * (margin + R) < 0) continue;
       double th = br.uniform(0, 2 * M_PI);
       Frame2 fr{cx, cy, std::cos(th), std::sin(th)};
@@ -512,7 +554,7 @@ Scene make_scene(uint64_t seed, const Preset& preset) {
       for (const auto& o : sc.buildings) {
         double Ro = 0;
         for (const auto& p : o.footprint) Ro = std::max(Ro, std::hypot(p[0] - o.center[0], p[1] - o.center[1]));
-        if (std::hypot(cx - o.center[0], cy - o.center[1]) < R + Ro + 2 * r1 + 1) ok = false;
+        if (std::hypot(cx - o.center[0], cy - o.center[1]) < R + Ro + (grid ? 1.0 : 2 * r1 + 1)) ok = false;
       }
       if (!ok) continue;
       Building bd = make_building(int(sc.buildings.size()) + 1, shape, roof, a, b, fr, eave, slope, br, T);

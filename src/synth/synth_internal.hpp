@@ -75,9 +75,17 @@ struct Preset {
   double texel = 0.025;         ///< target texel size (m)
   double bare_noise = 0.03;     ///< bare-earth vertex noise (m)
   double max_height = 15;
+  /// > 0 (preset "site"): one building per node (i, j) of a grid with this spacing (m), nodes
+  /// at multiples of the spacing and jittered by up to `grid_jitter`, so buildings straddle
+  /// every processing-tile border that is a multiple of the spacing.
+  double grid_spacing = 0;
+  double grid_jitter = 0;
 };
 /// Throws UsageError for an unknown name.
 Preset get_preset(const std::string& name);
+/// The "site" preset for a square domain of `size` metres (production tiles of about 30 m).
+/// Throws UsageError when size is not in [40, 5000].
+Preset site_preset(double size);
 
 // ---------------------------------------------------------------- colour functions
 

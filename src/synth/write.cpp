@@ -165,7 +165,7 @@ struct TileResult {
 }  // namespace
 
 SynthSummary write_synth_inset(const std::string& dir, const SynthParams& params) {
-  const synth::Preset preset = synth::get_preset(params.preset);
+  const synth::Preset preset = params.preset == "site" && params.size > 0 ? synth::site_preset(params.size) : synth::get_preset(params.preset);
   if (params.threads < 0) throw UsageError("synth: --threads must be >= 0");
   const Scene sc = synth::make_scene(params.seed, preset);
   OutputDir out(dir);

@@ -283,7 +283,7 @@ owt::BatchParams batch_params(const std::string& out, const std::string& schedul
   bp.out_root = out;
   bp.scheduler = scheduler;
   bp.owtbuild = OWT_BINARY;
-  bp.plan.tile = 20;
+  bp.plan.tile = 40;  // one tile per 40 m site: keeps the batch tests short
   bp.plan.halo = 10;
   bp.plan.voxel = 0.2;
   bp.run_flags = {"--voxel", "0.2", "--texel", "0.1"};
@@ -313,7 +313,7 @@ TEST(SiteBatch, RerunDoesNoWorkAndLockedSiteIsSkipped) {
     EXPECT_EQ(s.status, "unchanged");
     EXPECT_EQ(s.tiles_run, 0u);
   }
-  // A changed parameter redoes the tiles.
+  // A held lock: that site is skipped and says so.
   {
     owt::SiteLock held(out + "/site0.lock");
     ASSERT_TRUE(held.held());
@@ -322,6 +322,7 @@ TEST(SiteBatch, RerunDoesNoWorkAndLockedSiteIsSkipped) {
     EXPECT_EQ(third.sites[1].status, "unchanged");
     EXPECT_EQ(third.exit_code, 0);
   }
+  // A changed parameter redoes the tiles.
   owt::BatchParams changed = batch_params(out);
   changed.run_flags = {"--voxel", "0.2", "--texel", "0.12"};
   owt::RunParams rp = coarse_params();
@@ -339,7 +340,7 @@ TEST(SiteBatch, KillAndRestartGivesTheSameOutputs) {
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     ::setpgid(0, 0);
-    ::execl(OWT_BINARY, OWT_BINARY, "batch", two_sites().c_str(), "-o", out.c_str(), "--tile", "20", "--halo", "10",
+    ::execl(OWT_BINARY, OWT_BINARY, "batch", two_sites().c_str(), "-o", out.c_str(), "--tile", "40", "--halo", "10",
             "--voxel", "0.2", "--texel", "0.1", "--threads", "1", "--parallel", "2", "--quiet", (char*)nullptr);
     ::_exit(127);
   }
@@ -373,7 +374,9 @@ TEST(SiteSlurm, OneNodeClusterGivesTheLocalOutputs) {
   ::setenv("SLURM_CONF", (tmp + "/slurm.conf").c_str(), 1);
   const std::string ref = temp_dir("slurm_ref"), out = temp_dir("slurm_out");
   owt::BatchResult local = owt::run_batch(batch_params(ref));
-  owt::BatchResult slurm = owt::run_batch(batch_params(out, "slurm"));
+  owt::BatchParams sp = batch_params(out, "slurm");
+  sp.mem_per_tile = 1.5 * 1024 * 1024 * 1024;  // two tiles at once on the one node
+  owt::BatchResult slurm = owt::run_batch(sp);
   std::system((std::string("bash ") + script + " stop " + tmp + " >/dev/null 2>&1").c_str());
   ASSERT_EQ(local.exit_code, 0);
   ASSERT_EQ(slurm.exit_code, 0) << slurm.to_json().dump();

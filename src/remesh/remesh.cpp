@@ -39,11 +39,12 @@ CentredSoup centre_soup(const TriangleSoup& soup, double grid) {
   }
   if (keep.empty()) return c;
   c.centre = (b.min + b.max) * 0.5;
-  // On a multiple of the voxel size, the lattice lies at the same world positions for any crop
-  // of the same input, so overlapping site tiles (owt/site.hpp) remesh their overlap alike.
+  // Half a voxel off a multiple of the voxel size: the lattice lies at the same world positions
+  // for any crop of the same input, so overlapping site tiles (owt/site.hpp) remesh their
+  // overlap alike; the half voxel keeps faces at round coordinates off the lattice nodes.
   if (grid > 0)
-    c.centre = {std::round(c.centre.x / grid) * grid, std::round(c.centre.y / grid) * grid,
-                std::round(c.centre.z / grid) * grid};
+    c.centre = {(std::round(c.centre.x / grid) + 0.5) * grid, (std::round(c.centre.y / grid) + 0.5) * grid,
+                (std::round(c.centre.z / grid) + 0.5) * grid};
   std::vector<uint32_t> id(nv, UINT32_MAX);
   for (std::size_t i = 0; i < nv; ++i)
     if (used[i]) {

@@ -11,7 +11,8 @@ file(GLOB OWT_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/lod/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/measure/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/output/*.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/output/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/site/*.cpp)
 add_library(owt STATIC ${OWT_SOURCES})
 # OpenSceneGraph (OpenFlight output, headers in /usr/include) only in output/openflight.cpp.
 find_package(OpenSceneGraph REQUIRED COMPONENTS osgDB)

@@ -10,6 +10,7 @@
 #include <owt/log.hpp>
 #include <owt/output.hpp>
 #include <owt/pipeline.hpp>
+#include <owt/site.hpp>
 #include <owt/source.hpp>
 #include <owt/surface.hpp>
 
@@ -47,9 +48,12 @@ nlohmann::json run_parameters_json(const RunParams& p) {
   const SegmentParams& s = p.segment;
   const TextureParams& t = p.texture;
   const LodParams& l = p.lod;
+  nlohmann::json own = nullptr;
+  if (p.own_xy) own = {(*p.own_xy)[0], (*p.own_xy)[1], (*p.own_xy)[2], (*p.own_xy)[3]};
   return {{"input", p.input},
           {"aoi", aoi},
           {"formats", formats_string(p.formats)},
+          {"own_xy", own},
           {"threads", p.threads},
           {"remesh",
            {{"voxel", r.voxel_size},
@@ -149,13 +153,23 @@ RunOutcome run_pipeline(const RunParams& given) {
   timed("textured", [&] { write_textured_mesh(textured, out.staging_dir(), "textured", dump_json(extras)); });
   report.stages.push_back(write_timer.finish());
 
+  // Site tile: only the buildings whose footprint centre lies in the tile's own square.
+  std::vector<char> owned;
+  if (params.own_xy) {
+    owned = owned_buildings(surface.mesh, surface.segmentation, *params.own_xy, params.ingest.aoi, 1.0, &outcome.cut_owned);
+    std::size_t kept = 0;
+    for (char c : owned) kept += c ? 1 : 0;
+    report.extra["site_tile"] = {{"own_xy", *params.own_xy}, {"buildings_seen", owned.size()},
+                                 {"buildings_owned", kept}, {"owned_cut_by_halo", outcome.cut_owned}};
+  }
+  const std::vector<char>* keep = params.own_xy ? &owned : nullptr;
   auto out_path = [&](const std::string& rel) { return out.path(rel); };
   PlaneAtlasParams atlas_params;
   atlas_params.texel_size = params.texture.texel_size;
   atlas_params.threads = params.threads;
-  plane_atlas_stage(surface, source, atlas_params, out_path, report);
+  plane_atlas_stage(surface, source, atlas_params, out_path, report, keep);
   LodStageResult lod =
-      lod_stage(surface, source, georef, params.lod, params.texture, dump_json(extras), out_path, report);
+      lod_stage(surface, source, georef, params.lod, params.texture, dump_json(extras), out_path, report, keep);
   outcome.buildings = lod.models.size();
   outcome.ok = lod.ok;
   outcome.partial = lod.partial;

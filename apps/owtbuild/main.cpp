@@ -215,7 +215,6 @@ int main(int argc, char** argv) {
   add_plan_flags(plan_cmd);
   plan_cmd->add_option("--voxel", plan_params.voxel, "voxel the tile size is chosen for (default 0.05)")
       ->check(CLI::PositiveNumber);
-  plan_cmd->add_option("--max-memory", max_memory, "memory budget per tile process, e.g. 4G (default: 75% of RAM)");
   add_common(plan_cmd, common);
   auto* merge_cmd = app.add_subcommand("merge", "join the tiles of a site into one output");
   std::string merge_dir;
@@ -354,7 +353,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*plan_cmd) {
-      if (!max_memory.empty()) plan_params.memory_budget = owt::parse_memory_size(max_memory);
+      if (!common.max_memory.empty()) plan_params.memory_budget = owt::parse_memory_size(common.max_memory);
       const owt::SitePlan plan = owt::make_plan(plan_input, plan_params);
       const std::string path = owt::write_plan(plan, plan_out);
       owt::log_info("plan: " + std::to_string(plan.tiles.size()) + " tiles of " + std::to_string(plan.tile) +
@@ -383,7 +382,8 @@ int main(int argc, char** argv) {
       flag("--texel", texture_params.texel_size);
       batch_params.run_flags.insert(batch_params.run_flags.end(), {"--page-size", std::to_string(texture_params.page_size),
                                                                    "--sign", sign_method, "--band", band_method});
-      if (!max_memory.empty()) batch_params.run_flags.insert(batch_params.run_flags.end(), {"--max-memory", max_memory});
+      if (!common.max_memory.empty())
+        batch_params.run_flags.insert(batch_params.run_flags.end(), {"--max-memory", common.max_memory});
       if (remesh_params.keep_components_above > 0)
         batch_params.run_flags.insert(batch_params.run_flags.end(),
                                       {"--keep-components-above", std::to_string(remesh_params.keep_components_above)});

@@ -3,6 +3,7 @@
 // decoder (tinygltf reads glTF 2.0 only): ids are object keys, KHR_binary_glTF carries the
 // binary body, CESIUM_RTC the centre. Every length, offset and index is checked against the
 // bytes it points into before it is used.
+#include "io/mat4.hpp"
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include <owt/tiles3d.hpp>
@@ -19,6 +20,12 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the b3dm code assumes 
 
 namespace owt {
 namespace {
+
+using io_detail::Mat4;
+using io_detail::det3;
+using io_detail::identity;
+using io_detail::mul;
+using io_detail::transform_point;
 
 using nlohmann::json;
 
@@ -59,25 +66,6 @@ json parse_json_object(std::string_view text, const std::string& file, const std
 /// Vertices and triangles a content of `bytes` bytes may produce (node instancing can multiply a
 /// small file): max(2^20, 16 x bytes), as the glTF 2.0 reader.
 std::size_t instancing_budget(std::size_t bytes) { return std::max<std::size_t>(std::size_t(1) << 20, 16 * bytes); }
-
-using Mat4 = std::array<double, 16>;  // column-major, as glTF
-
-Mat4 identity() { return {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; }
-
-Mat4 mul(const Mat4& a, const Mat4& b) {
-  Mat4 r{};
-  for (int c = 0; c < 4; ++c)
-    for (int rr = 0; rr < 4; ++rr) {
-      double s = 0;
-      for (int k = 0; k < 4; ++k) s += a[k * 4 + rr] * b[c * 4 + k];
-      r[c * 4 + rr] = s;
-    }
-  return r;
-}
-
-double det3(const Mat4& m) {
-  return m[0] * (m[5] * m[10] - m[9] * m[6]) - m[4] * (m[1] * m[10] - m[9] * m[2]) + m[8] * (m[1] * m[6] - m[5] * m[2]);
-}
 
 /// A validated accessor: element i, component c lies at base + i * stride + c * size.
 struct View {

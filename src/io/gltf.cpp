@@ -22,6 +22,7 @@
 #pragma GCC diagnostic pop
 #endif
 
+#include "io/mat4.hpp"
 #include "io/draco.hpp"
 
 #include <owt/error.hpp>
@@ -48,6 +49,12 @@ namespace fs = std::filesystem;
 namespace owt {
 namespace {
 
+using io_detail::Mat4;
+using io_detail::det3;
+using io_detail::identity;
+using io_detail::mul;
+using io_detail::transform_point;
+
 constexpr int kByte = 5120, kUByte = 5121, kShort = 5122, kUShort = 5123, kUInt = 5125, kFloat = 5126;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 /// Instancing (each node copies its mesh) can turn a tiny file into a huge soup: vertices and
@@ -73,30 +80,6 @@ std::string mime_of(const std::string& bytes) {
 
 // ------------------------------------------------------------------------------------------------
 // Reader
-
-using Mat4 = std::array<double, 16>;  // column-major, as glTF
-
-Mat4 identity() { return {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; }
-
-Mat4 mul(const Mat4& a, const Mat4& b) {
-  Mat4 r{};
-  for (int c = 0; c < 4; ++c)
-    for (int rr = 0; rr < 4; ++rr) {
-      double s = 0;
-      for (int k = 0; k < 4; ++k) s += a[k * 4 + rr] * b[c * 4 + k];
-      r[c * 4 + rr] = s;
-    }
-  return r;
-}
-
-Vec3 transform_point(const Mat4& m, double x, double y, double z) {
-  return {m[0] * x + m[4] * y + m[8] * z + m[12], m[1] * x + m[5] * y + m[9] * z + m[13],
-          m[2] * x + m[6] * y + m[10] * z + m[14]};
-}
-
-double det3(const Mat4& m) {
-  return m[0] * (m[5] * m[10] - m[9] * m[6]) - m[4] * (m[1] * m[10] - m[9] * m[2]) + m[8] * (m[1] * m[6] - m[5] * m[2]);
-}
 
 /// A validated view of an accessor's bytes.
 struct View {
@@ -450,7 +433,7 @@ class GltfReader {
       const uint32_t base = static_cast<uint32_t>(soup_.positions.size());
       soup_.positions.reserve(soup_.positions.size() + pos.count);
       for (std::size_t i = 0; i < pos.count; ++i) {
-        Vec3 g = transform_point(world, pos.get(i, 0), pos.get(i, 1), pos.get(i, 2));
+        Vec3 g = transform_point(world, {pos.get(i, 0), pos.get(i, 1), pos.get(i, 2)});
         Vec3 p{g.x, -g.z, g.y};  // glTF Y up -> local Z up
         if (!is_finite(p)) fail(what + ": non-finite (NaN/Inf) position at vertex " + std::to_string(i));
         soup_.positions.push_back(p);

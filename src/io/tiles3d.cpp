@@ -14,6 +14,7 @@
 //   tileset, so a partial export and the full one share the frame. Without a root bounding
 //   volume: the centre of the contents' bounding box. A tileset whose centre is not near the
 //   Earth's surface is not in ECEF: kept in its own coordinates, no georeference.
+#include "io/mat4.hpp"
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include <owt/log.hpp>
@@ -40,33 +41,15 @@ namespace fs = std::filesystem;
 namespace owt {
 namespace {
 
-using nlohmann::json;
-using Mat4 = std::array<double, 16>;  // column-major, as 3D Tiles
+using io_detail::Mat4;
+using io_detail::det3;
+using io_detail::identity;
+using io_detail::mul;
+using io_detail::transform_point;
 
+using nlohmann::json;
 constexpr std::size_t kMaxTiles = 1000000;  ///< tiles visited before the traversal refuses
 constexpr int kMaxDepth = 256;              ///< tile nesting (external tilesets included)
-
-Mat4 identity() { return {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; }
-
-Mat4 mul(const Mat4& a, const Mat4& b) {
-  Mat4 r{};
-  for (int c = 0; c < 4; ++c)
-    for (int rr = 0; rr < 4; ++rr) {
-      double s = 0;
-      for (int k = 0; k < 4; ++k) s += a[k * 4 + rr] * b[c * 4 + k];
-      r[c * 4 + rr] = s;
-    }
-  return r;
-}
-
-Vec3 xform(const Mat4& m, const Vec3& p) {
-  return {m[0] * p.x + m[4] * p.y + m[8] * p.z + m[12], m[1] * p.x + m[5] * p.y + m[9] * p.z + m[13],
-          m[2] * p.x + m[6] * p.y + m[10] * p.z + m[14]};
-}
-
-double det3(const Mat4& m) {
-  return m[0] * (m[5] * m[10] - m[9] * m[6]) - m[4] * (m[1] * m[10] - m[9] * m[2]) + m[8] * (m[1] * m[6] - m[5] * m[2]);
-}
 
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
@@ -197,11 +180,11 @@ class Traversal {
     const json& bv = t["boundingVolume"];
     if (bv.contains("box")) {
       std::vector<double> v = numbers(bv["box"], 12, f, "root boundingVolume box");
-      return xform(m, {v[0], v[1], v[2]});
+      return transform_point(m, {v[0], v[1], v[2]});
     }
     if (bv.contains("sphere")) {
       std::vector<double> v = numbers(bv["sphere"], 4, f, "root boundingVolume sphere");
-      return xform(m, {v[0], v[1], v[2]});
+      return transform_point(m, {v[0], v[1], v[2]});
     }
     if (bv.contains("region")) {
       std::vector<double> v = numbers(bv["region"], 6, f, "root boundingVolume region");
@@ -313,7 +296,7 @@ Ingested read_3dtiles(const std::string& path, const IngestParams& params) {
         const std::string bytes = read_file_bytes(leaves[i].file);
         TileContent c = parse_tile_content(bytes, leaves[i].file, fs::path(leaves[i].file).parent_path().string(), &warns[i]);
         for (Vec3& p : c.soup.positions) {
-          p = xform(leaves[i].transform, p + c.rtc);
+          p = transform_point(leaves[i].transform, p + c.rtc);
           if (!is_finite(p)) throw InputError(leaves[i].file, "non-finite position after the tile transform");
         }
         if (det3(leaves[i].transform) < 0)

@@ -3,7 +3,7 @@
 // decoder (tinygltf reads glTF 2.0 only): ids are object keys, KHR_binary_glTF carries the
 // binary body, CESIUM_RTC the centre. Every length, offset and index is checked against the
 // bytes it points into before it is used.
-#include "io/mat4.hpp"
+#include "io/gltf_common.hpp"
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include <owt/tiles3d.hpp>
@@ -21,37 +21,14 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the b3dm code assumes 
 namespace owt {
 namespace {
 
-using io_detail::Mat4;
-using io_detail::det3;
-using io_detail::identity;
-using io_detail::mul;
-using io_detail::transform_point;
+using namespace io_detail;
 
 using nlohmann::json;
-
-constexpr int kByte = 5120, kUByte = 5121, kShort = 5122, kUShort = 5123, kUInt = 5125, kFloat = 5126;
 
 uint32_t rd32(std::string_view b, std::size_t at) {
   uint32_t v;
   std::memcpy(&v, b.data() + at, 4);
   return v;
-}
-
-std::size_t component_size(int ct) {
-  switch (ct) {
-    case kByte: case kUByte: return 1;
-    case kShort: case kUShort: return 2;
-    case kUInt: case kFloat: return 4;
-    default: return 0;
-  }
-}
-
-std::string mime_of(std::string_view bytes) {
-  if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG\r\n\x1a\n", 8) == 0) return "image/png";
-  if (bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xFF && static_cast<unsigned char>(bytes[1]) == 0xD8 &&
-      static_cast<unsigned char>(bytes[2]) == 0xFF)
-    return "image/jpeg";
-  return {};
 }
 
 /// Parses JSON text; InputError naming `file` and `what` when it is not a JSON object.
@@ -62,30 +39,6 @@ json parse_json_object(std::string_view text, const std::string& file, const std
   if (!j.is_object()) throw InputError(file, what + " is not a JSON object");
   return j;
 }
-
-/// Vertices and triangles a content of `bytes` bytes may produce (node instancing can multiply a
-/// small file): max(2^20, 16 x bytes), as the glTF 2.0 reader.
-std::size_t instancing_budget(std::size_t bytes) { return std::max<std::size_t>(std::size_t(1) << 20, 16 * bytes); }
-
-/// A validated accessor: element i, component c lies at base + i * stride + c * size.
-struct View {
-  const uint8_t* base = nullptr;
-  std::size_t count = 0, stride = 0;
-  int ctype = kFloat, ncomp = 1;
-
-  double get(std::size_t i, int c) const {
-    const uint8_t* p = base + i * stride + c * component_size(ctype);
-    switch (ctype) {
-      case kFloat: { float f; std::memcpy(&f, p, 4); return f; }
-      case kUInt: { uint32_t v; std::memcpy(&v, p, 4); return v; }
-      case kUShort: { uint16_t v; std::memcpy(&v, p, 2); return v; }
-      case kShort: { int16_t v; std::memcpy(&v, p, 2); return v; }
-      case kUByte: return p[0];
-      case kByte: { int8_t v; std::memcpy(&v, p, 1); return v; }
-    }
-    return 0.0;
-  }
-};
 
 /// glTF 1.0 (binary, KHR_binary_glTF) to a TriangleSoup.
 class Gltf1Reader {

@@ -22,7 +22,7 @@
 #pragma GCC diagnostic pop
 #endif
 
-#include "io/mat4.hpp"
+#include "io/gltf_common.hpp"
 #include "io/draco.hpp"
 
 #include <owt/error.hpp>
@@ -49,68 +49,12 @@ namespace fs = std::filesystem;
 namespace owt {
 namespace {
 
-using io_detail::Mat4;
-using io_detail::det3;
-using io_detail::identity;
-using io_detail::mul;
-using io_detail::transform_point;
+using namespace io_detail;
 
-constexpr int kByte = 5120, kUByte = 5121, kShort = 5122, kUShort = 5123, kUInt = 5125, kFloat = 5126;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
-/// Instancing (each node copies its mesh) can turn a tiny file into a huge soup: vertices and
-/// triangles are each capped at max(2^20, 16 x file bytes).
-std::size_t instancing_budget(std::size_t file_bytes) { return std::max<std::size_t>(std::size_t(1) << 20, 16 * file_bytes); }
-
-std::size_t component_size(int ct) {
-  switch (ct) {
-    case kByte: case kUByte: return 1;
-    case kShort: case kUShort: return 2;
-    case kUInt: case kFloat: return 4;
-    default: return 0;
-  }
-}
-
-std::string mime_of(const std::string& bytes) {
-  if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG\r\n\x1a\n", 8) == 0) return "image/png";
-  if (bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xFF && static_cast<unsigned char>(bytes[1]) == 0xD8 &&
-      static_cast<unsigned char>(bytes[2]) == 0xFF)
-    return "image/jpeg";
-  return {};
-}
 
 // ------------------------------------------------------------------------------------------------
 // Reader
-
-/// A validated view of an accessor's bytes.
-struct View {
-  const uint8_t* base = nullptr;  ///< null: no bufferView, all zeros
-  std::size_t count = 0, stride = 0;
-  int ctype = kFloat, ncomp = 1;
-  bool normalized = false;
-
-  double get(std::size_t i, int c) const {
-    if (!base) return 0.0;
-    const uint8_t* p = base + i * stride + c * component_size(ctype);
-    switch (ctype) {
-      case kFloat: { float f; std::memcpy(&f, p, 4); return f; }
-      case kUInt: { uint32_t v; std::memcpy(&v, p, 4); return v; }
-      case kUShort: { uint16_t v; std::memcpy(&v, p, 2); return normalized ? v / 65535.0 : v; }
-      case kShort: { int16_t v; std::memcpy(&v, p, 2); return normalized ? std::max(v / 32767.0, -1.0) : v; }
-      case kUByte: return normalized ? p[0] / 255.0 : p[0];
-      case kByte: { int8_t v; std::memcpy(&v, p, 1); return normalized ? std::max(v / 127.0, -1.0) : v; }
-    }
-    return 0.0;
-  }
-  uint64_t index(std::size_t i) const {
-    if (!base) return 0;
-    const uint8_t* p = base + i * stride;
-    switch (ctype) {
-      case kUInt: { uint32_t v; std::memcpy(&v, p, 4); return v; }
-      case kUShort: { uint16_t v; std::memcpy(&v, p, 2); return v; }
-      default: return p[0];
-    }
-  }
-};
 
 class GltfReader {
  public:
@@ -262,20 +206,6 @@ class GltfReader {
     soup_.materials.push_back(std::move(mat));
     material_map_[gm] = id;
     return id;
-  }
-
-  static std::string percent_decode(const std::string& s) {
-    std::string out;
-    for (std::size_t i = 0; i < s.size(); ++i) {
-      if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-          std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-        out.push_back(static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16)));
-        i += 2;
-      } else {
-        out.push_back(s[i]);
-      }
-    }
-    return out;
   }
 
   void load_image(int src, Material& mat) {

@@ -14,7 +14,7 @@
 //   tileset, so a partial export and the full one share the frame. Without a root bounding
 //   volume: the centre of the contents' bounding box. A tileset whose centre is not near the
 //   Earth's surface is not in ECEF: kept in its own coordinates, no georeference.
-#include "io/mat4.hpp"
+#include "io/gltf_common.hpp"
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include <owt/log.hpp>
@@ -41,11 +41,7 @@ namespace fs = std::filesystem;
 namespace owt {
 namespace {
 
-using io_detail::Mat4;
-using io_detail::det3;
-using io_detail::identity;
-using io_detail::mul;
-using io_detail::transform_point;
+using namespace io_detail;
 
 using nlohmann::json;
 constexpr std::size_t kMaxTiles = 1000000;  ///< tiles visited before the traversal refuses
@@ -54,20 +50,6 @@ constexpr int kMaxDepth = 256;              ///< tile nesting (external tilesets
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   return s;
-}
-
-std::string percent_decode(const std::string& s) {
-  std::string out;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-        std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-      out.push_back(static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16)));
-      i += 2;
-    } else {
-      out.push_back(s[i]);
-    }
-  }
-  return out;
 }
 
 std::vector<double> numbers(const json& v, std::size_t n, const std::string& file, const std::string& what) {

@@ -15,29 +15,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = owt_test::CommandResult;
 
 // Runs owtbuild with `args` (shell-quoted by the caller), capturing stdout and stderr.
-Result owtbuild(const std::string& args) {
-  static int n = 0;
-  fs::path err_file = fs::temp_directory_path() / ("owt_cli_err_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
-  std::string cmd = std::string(OWT_BINARY) + " " + args + " 2>" + err_file.string() + " </dev/null";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t k;
-  while ((k = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), k);
-  int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err_file);
-  r.err.assign(std::istreambuf_iterator<char>(e), {});
-  fs::remove(err_file);
-  return r;
-}
+Result owtbuild(const std::string& args) { return owt_test::run_command(OWT_BINARY, args); }
 
 using owt_test::TempDir;
 

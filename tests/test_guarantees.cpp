@@ -37,29 +37,10 @@ using owt_test::TempDir;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = owt_test::CommandResult;
 
 // Runs owtbuild with `args` (shell-quoted by the caller), capturing stdout and stderr.
-Result owtbuild(const std::string& args) {
-  static int n = 0;
-  fs::path err_file =
-      fs::temp_directory_path() / ("owt_guar_err_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
-  std::string cmd = std::string(OWT_BINARY) + " " + args + " 2>" + err_file.string() + " </dev/null";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t k;
-  while ((k = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), k);
-  int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = owt_test::slurp(err_file.string());
-  fs::remove(err_file);
-  return r;
-}
+Result owtbuild(const std::string& args) { return owt_test::run_command(OWT_BINARY, args); }
 
 // Starts owtbuild in the background (no shell), stderr to `err_file`; returns its pid.
 pid_t spawn_owtbuild(const std::vector<std::string>& args, const std::string& err_file) {

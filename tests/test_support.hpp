@@ -2,11 +2,16 @@
 // Helpers shared by the test files: a self-removing temporary folder and whole-file I/O.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 namespace owt_test {
 
@@ -49,6 +54,32 @@ inline std::string slurp(const std::string& path) {
   std::stringstream ss;
   ss << is.rdbuf();
   return ss.str();
+}
+
+/// Exit code (-1 when it did not exit normally), stdout and stderr of a command.
+struct CommandResult {
+  int code = -1;
+  std::string out, err;
+};
+
+/// Runs `binary args` through the shell (args shell-quoted by the caller), stdin from /dev/null,
+/// capturing stdout and stderr.
+inline CommandResult run_command(const std::string& binary, const std::string& args) {
+  static int n = 0;
+  const std::filesystem::path err_file =
+      std::filesystem::temp_directory_path() / ("owt_cmd_err_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
+  const std::string cmd = binary + " " + args + " 2>" + err_file.string() + " </dev/null";
+  CommandResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t k;
+  while ((k = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), k);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = slurp(err_file.string());
+  std::filesystem::remove(err_file);
+  return r;
 }
 
 }  // namespace owt_test

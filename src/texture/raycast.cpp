@@ -82,6 +82,26 @@ inline void keep_nearer(RayHit& best, unsigned geom, unsigned prim, float t, flo
   if (best.face < 0 || t < best.t) best = {int32_t(prim), t, u, v};
 }
 
+/// A single ray from o (already shifted into the scene frame) along d, t in [0, tfar], with no hit yet.
+inline RTCRayHit single_ray(const Vec3& o, const Vec3& d, float tfar) {
+  RTCRayHit rh;
+  rh.ray.org_x = float(o.x);
+  rh.ray.org_y = float(o.y);
+  rh.ray.org_z = float(o.z);
+  rh.ray.dir_x = float(d.x);
+  rh.ray.dir_y = float(d.y);
+  rh.ray.dir_z = float(d.z);
+  rh.ray.tnear = 0.f;
+  rh.ray.tfar = tfar;
+  rh.ray.time = 0.f;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
 }  // namespace
 
 void RayCaster::nearest_both_ways(const Vec3* points, const Vec3* normals, std::size_t n, double dist,
@@ -103,21 +123,7 @@ void RayCaster::nearest_both_ways(const Vec3* points, const Vec3* normals, std::
         double sg = s == 0 ? 1.0 : -1.0;
         float far = s == 0 || out[i].face < 0 ? tfar : out[i].t + float(eps);
         Vec3 o = points[i] - impl_->offset - normals[i] * (sg * eps);
-        RTCRayHit rh;
-        rh.ray.org_x = float(o.x);
-        rh.ray.org_y = float(o.y);
-        rh.ray.org_z = float(o.z);
-        rh.ray.dir_x = float(sg * normals[i].x);
-        rh.ray.dir_y = float(sg * normals[i].y);
-        rh.ray.dir_z = float(sg * normals[i].z);
-        rh.ray.tnear = 0.f;
-        rh.ray.tfar = far;
-        rh.ray.time = 0.f;
-        rh.ray.mask = 0xFFFFFFFFu;
-        rh.ray.id = 0;
-        rh.ray.flags = 0;
-        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-        rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        RTCRayHit rh = single_ray(o, normals[i] * sg, far);
         rtcIntersect1(impl_->scene, &ctx, &rh);
         keep_nearer(out[i], rh.hit.geomID, rh.hit.primID, std::fabs(rh.ray.tfar - float(eps)), rh.hit.u, rh.hit.v);
       }
@@ -166,22 +172,7 @@ void RayCaster::first_hits(const Vec3* origins, const Vec3* directions, std::siz
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 o = origins[i] - impl_->offset;
-    RTCRayHit rh;
-    rh.ray.org_x = float(o.x);
-    rh.ray.org_y = float(o.y);
-    rh.ray.org_z = float(o.z);
-    rh.ray.dir_x = float(directions[i].x);
-    rh.ray.dir_y = float(directions[i].y);
-    rh.ray.dir_z = float(directions[i].z);
-    rh.ray.tnear = 0.f;
-    rh.ray.tfar = float(max_t);
-    rh.ray.time = 0.f;
-    rh.ray.mask = 0xFFFFFFFFu;
-    rh.ray.id = 0;
-    rh.ray.flags = 0;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    RTCRayHit rh = single_ray(origins[i] - impl_->offset, directions[i], float(max_t));
     rtcIntersect1(impl_->scene, &ctx, &rh);
     keep_nearer(out[i], rh.hit.geomID, rh.hit.primID, rh.ray.tfar, rh.hit.u, rh.hit.v);
   }

@@ -190,6 +190,30 @@ TEST(Guarantees, PngClaimingHugeSizeIsRefused) {
   EXPECT_THROW(owt::read_image_from_memory(owt_test::slurp(bomb), "x.glb#0"), owt::InputError);
 }
 
+// A PNG cut anywhere before the end of its IEND chunk (inside the header or the pixel data, or
+// between chunks) is refused as truncated, from a file and from memory.
+TEST(Guarantees, TruncatedPngIsRefusedNamingTheChunk) {
+  TempDir d;
+  const std::string full = owt_test::slurp(write_test_image(d.file("full.png"), 64, 64));
+  ASSERT_GT(full.size(), 100u);
+  for (std::size_t cut : {std::size_t(13), std::size_t(30), std::size_t(33), full.size() / 2, full.size() - 13,
+                          full.size() - 12}) {
+    const std::string path = d.file("cut" + std::to_string(cut) + ".png");
+    owt_test::write_bytes(path, full.substr(0, cut));
+    try {
+      owt::read_image(path);
+      ADD_FAILURE() << "a PNG cut at byte " << cut << " decoded";
+    } catch (const owt::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("PNG is truncated"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(owt::read_image_from_memory(full.substr(0, cut), "x.glb#0"), owt::InputError) << cut;
+    EXPECT_NE(owt::probe_image(path).find("truncated"), std::string::npos) << cut;
+  }
+  EXPECT_EQ(owt::read_image(d.file("full.png")).width, 64);
+  EXPECT_EQ(owt::read_image_from_memory(full, "x.glb#0").height, 64);
+}
+
 TEST(Guarantees, PerImageAndTotalTextureBudget) {
   TempDir d;
   const std::string a = write_test_image(d.file("a.png"), 512, 512);  // 768 KiB decoded

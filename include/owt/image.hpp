@@ -18,8 +18,9 @@ struct Image {
 /// file when it is not a regular file, cannot be decoded, or when its header claims a size whose
 /// decode needs more than half the memory budget (owt::memory_budget_bytes, `--max-memory`):
 /// the header is checked before any pixel memory is allocated, so a small file claiming
-/// 65500 x 65500 pixels is refused, not decoded. A PNG/JPEG without its end marker (truncated)
-/// is decoded with a logged warning.
+/// 65500 x 65500 pixels is refused, not decoded. A PNG that ends before its IEND chunk is
+/// refused ("PNG is truncated ..."); a JPEG without its end marker is decoded with a logged
+/// warning (the missing part decodes as grey).
 Image read_image(const std::string& path);
 /// Decodes encoded image bytes (PNG/JPEG, e.g. embedded in a GLB) with the same checks;
 /// `name` is used in errors.

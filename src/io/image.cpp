@@ -12,6 +12,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <fstream>
 #include <memory>
 #include <stdexcept>
@@ -60,6 +61,42 @@ bool is_png(const std::string& head) {
 }
 bool is_jpeg(const std::string& head) {
   return head.size() >= 2 && static_cast<unsigned char>(head[0]) == 0xFF && static_cast<unsigned char>(head[1]) == 0xD8;
+}
+
+// Walks a PNG's chunk stream (8-byte signature, then length/type/data/CRC chunks) from its
+// chunk headers alone and returns a problem text when a chunk runs past the end of the data, or
+// empty when every chunk is complete. libpng reports such a read past the end by longjmp-ing out
+// of OpenImageIO's read callback, which leaks the callback's error string, so a truncated PNG is
+// refused here instead, as is a stream that ends after a complete chunk but before IEND (libpng
+// then reads past the end for the next chunk or the rest of the pixel data).
+// read_at(offset, n) returns up to n bytes at offset.
+std::string ascii_tag(std::string t) {
+  for (char& c : t)
+    if (c < 0x20 || c > 0x7e) c = '?';
+  return t;
+}
+
+template <class ReadAt>
+std::string png_chunk_problem(std::uint64_t size, ReadAt read_at) {
+  std::uint64_t pos = 8;
+  while (pos < size) {
+    if (size - pos < 12)
+      return "PNG is truncated: " + std::to_string(size - pos) + " bytes at byte " + std::to_string(pos) +
+             " are too few for a chunk";
+    const std::string h = read_at(pos, 8);
+    if (h.size() < 8) return "PNG is truncated at byte " + std::to_string(pos);
+    const std::uint64_t len = (std::uint64_t(static_cast<unsigned char>(h[0])) << 24) |
+                              (std::uint64_t(static_cast<unsigned char>(h[1])) << 16) |
+                              (std::uint64_t(static_cast<unsigned char>(h[2])) << 8) |
+                              std::uint64_t(static_cast<unsigned char>(h[3]));
+    const std::string type = h.substr(4, 4);
+    if (len > size - pos - 12)
+      return "PNG is truncated: chunk '" + ascii_tag(type) + "' at byte " + std::to_string(pos) + " needs " +
+             std::to_string(len + 12) + " bytes, " + std::to_string(size - pos) + " are left";
+    pos += len + 12;
+    if (type == "IEND") return {};
+  }
+  return "PNG is truncated: no IEND chunk in its " + std::to_string(size) + " bytes";
 }
 
 Image decode(std::unique_ptr<OIIO::ImageInput> in, const std::string& name, const std::string& head,
@@ -114,13 +151,37 @@ void head_and_tail(const std::string& path, std::string& head, std::string& tail
 
 std::unique_ptr<OIIO::ImageInput> open_file(const std::string& path) {
   check_input_file(path);  // regular file within the size cap (not /dev/zero behind a .jpg)
+  std::ifstream f(path, std::ios::binary);
+  std::string head(8, '\0');
+  f.read(&head[0], 8);
+  head.resize(std::size_t(std::max<std::streamsize>(0, f.gcount())));
+  if (is_png(head)) {
+    f.clear();
+    f.seekg(0, std::ios::end);
+    const auto size = std::uint64_t(std::max<std::streamoff>(0, f.tellg()));
+    const std::string problem = png_chunk_problem(size, [&](std::uint64_t at, std::size_t n) {
+      std::string b(n, '\0');
+      f.clear();
+      f.seekg(std::streamoff(at));
+      f.read(&b[0], std::streamsize(n));
+      b.resize(std::size_t(std::max<std::streamsize>(0, f.gcount())));
+      return b;
+    });
+    if (!problem.empty()) throw InputError(path, problem);
+  }
   return OIIO::ImageInput::open(path);
 }
 
-std::unique_ptr<OIIO::ImageInput> open_memory(const std::string& bytes, OIIO::Filesystem::IOMemReader& reader) {
+std::unique_ptr<OIIO::ImageInput> open_memory(const std::string& bytes, const std::string& name,
+                                              OIIO::Filesystem::IOMemReader& reader) {
   // Pick the format from the magic bytes; OIIO needs a name with the right extension.
-  const std::string ext = is_png(bytes.substr(0, 8)) ? "x.png" : "x.jpg";
-  return OIIO::ImageInput::open(ext, nullptr, &reader);
+  const bool png = is_png(bytes.substr(0, 8));
+  if (png) {
+    const std::string problem = png_chunk_problem(
+        bytes.size(), [&](std::uint64_t at, std::size_t n) { return bytes.substr(std::size_t(at), n); });
+    if (!problem.empty()) throw InputError(name, problem);
+  }
+  return OIIO::ImageInput::open(png ? "x.png" : "x.jpg", nullptr, &reader);
 }
 
 }  // namespace
@@ -134,7 +195,7 @@ Image read_image(const std::string& path) {
 
 Image read_image_from_memory(const std::string& bytes, const std::string& name) {
   OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
-  auto in = open_memory(bytes, reader);
+  auto in = open_memory(bytes, name, reader);
   return decode(std::move(in), name, bytes.substr(0, 8), bytes.size() > 64 ? bytes.substr(bytes.size() - 64) : bytes);
 }
 
@@ -150,7 +211,7 @@ double material_texture_decode_bytes(const Material& m) {
   const std::string name = m.texture_path;
   if (m.texture_data) {
     reader = std::make_unique<OIIO::Filesystem::IOMemReader>(m.texture_data->data(), m.texture_data->size());
-    in = open_memory(*m.texture_data, *reader);
+    in = open_memory(*m.texture_data, name, *reader);
   } else if (!m.texture_path.empty()) {
     in = open_file(m.texture_path);
   } else {
@@ -163,12 +224,12 @@ double material_texture_decode_bytes(const Material& m) {
 }
 
 std::string probe_image(const std::string& path) {
+  std::unique_ptr<OIIO::ImageInput> in;
   try {
-    check_input_file(path);
+    in = open_file(path);
   } catch (const InputError& e) {
     return e.problem();
   }
-  auto in = OIIO::ImageInput::open(path);
   if (!in) {
     std::string e = OIIO::geterror();
     return e.empty() ? "not a readable image" : e;

@@ -363,6 +363,43 @@ TEST(Simplify, CurvedSphereKeepsWhatTheBoundNeeds) {
   for (const Vec3& q : c.simple.positions) EXPECT_NEAR(owt::norm(q), 1.5, 0.05);
 }
 
+/// A cylinder patch (radius r, axis along x, +-30 degrees about the top, `length` long) and a flat
+/// strip `gap` below its crest, as narrow as keeps the dense sheets apart (|y| < sqrt(r gap)),
+/// as grids of about `step`: a chord of the cylinder across the strip sags by L^2 / 8r, through
+/// the strip once L > sqrt(8 r gap), well within the distance bound.
+TriangleSoup strip_under_cylinder(double r, double gap, double length, double step) {
+  TriangleSoup s;
+  const int na = int(std::ceil(r * M_PI / 3 / step)), nl = int(std::ceil(length / step));
+  for (int j = 0; j <= nl; ++j)
+    for (int i = 0; i <= na; ++i) {
+      const double a = M_PI / 3 + M_PI / 3 * i / na;
+      s.positions.push_back({length * j / nl, r * std::cos(a), r * std::sin(a)});
+    }
+  auto id = [&](int i, int j) { return uint32_t(j * (na + 1) + i); };
+  for (int j = 0; j < nl; ++j)
+    for (int i = 0; i < na; ++i) {  // normals point away from the axis (up)
+      s.triangles.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      s.triangles.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  const double w = std::sqrt(r * gap);
+  add_rect(s, {0, -w, r - gap}, {length, 0, 0}, {0, 2 * w, 0}, 0.25 * step);
+  return s;
+}
+
+TEST(Simplify, NoCollapseMakesASheetCrossItsNeighbour) {
+  // r 0.5 m, gap 1 mm: a cylinder chord longer than 6.3 cm across the strip passes through it.
+  const TriangleSoup dense = strip_under_cylinder(0.5, 0.001, 1.0, 0.01);
+  ASSERT_EQ(owt::count_self_intersecting_pairs(dense, 2), 0u);
+  owt::SimplifyParams p;
+  p.threads = 1;
+  Checked c = simplify_and_check(dense, p, "strip under a cylinder");  // asserts 0 crossing pairs
+  EXPECT_LT(c.simple.triangles.size(), dense.triangles.size() / 4);
+  // Without the test the same collapses do make the sheets cross: the scene exercises it.
+  p.prevent_self_intersections = false;
+  const TriangleSoup unchecked = owt::soup_from_mesh(owt::simplify(dense, p).mesh);
+  EXPECT_GT(owt::count_self_intersecting_pairs(unchecked, 2), 0u);
+}
+
 TEST(Simplify, RejectsBadParametersAndHandlesEmpty) {
   const TriangleSoup plane = flat_grid(4, 1.0);
   owt::SimplifyParams p;
@@ -396,9 +433,7 @@ TEST(Simplify, SampleAtCoarseVoxelMeetsTheBounds) {
   owt::SimplifyParams p;
   p.voxel_size = rp.voxel_size;
   p.threads = 2;
-  // Self-intersections are not checked by the stage (docs/simplify.md, limits): on the sample a
-  // few thin parts come within the bound of each other; allow 1 pair per 1000 faces of the output.
-  Checked c = simplify_and_check(dense, p, "sample at 0.1 m", dense.triangles.size() / 30000);
+  Checked c = simplify_and_check(dense, p, "sample at 0.1 m");
   EXPECT_LT(c.simple.triangles.size(), dense.triangles.size() / 8);
   EXPECT_LE(c.d.both.rms, 0.2 * 0.5 * rp.voxel_size);  // the sample target: RMS <= 5 mm at a 25 mm bound
   EXPECT_NEAR(c.simple.area() / dense.area(), 1.0, 0.01);

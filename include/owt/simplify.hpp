@@ -13,6 +13,8 @@
 ///      `min_angle_deg`, or no smaller than the smallest angle of the triangles it replaces;
 ///    * orientation: no face normal turns by more than `max_normal_change_deg` in one collapse
 ///      (no flipped faces);
+///    * self-intersection: no triangle a collapse creates crosses another face (a local test
+///      through a hash grid of face boxes; `prevent_self_intersections`);
 ///    * creases: edges whose dihedral angle exceeds `crease_angle_deg` are features; a vertex on
 ///      a crease moves only along the crease;
 ///    * boundaries: a boundary vertex collapses only along its boundary edge (the loop stays
@@ -45,6 +47,9 @@ struct SimplifyParams {
   /// Faces per block of the first, parallel pass; meshes with fewer faces (or threads = 1)
   /// are simplified in one pass.
   std::size_t block_faces = 250000;
+  /// Refuse a collapse when one of the triangles it creates would cross another face of the
+  /// surface (a hash grid of face boxes, cells of 4 * max_error; coplanar overlaps are not seen).
+  bool prevent_self_intersections = true;
   int threads = 0;  ///< 0 = all cores
 };
 

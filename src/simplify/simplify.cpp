@@ -4,6 +4,8 @@
 #include <owt/error.hpp>
 #include <owt/simplify.hpp>
 
+#include "face_grid.hpp"
+
 #include <OpenMesh/Core/Geometry/QuadricT.hh>
 #include <OpenMesh/Tools/Decimater/CollapseInfoT.hh>
 
@@ -147,6 +149,12 @@ class LazyDecimater {
       for (auto v : m_.fv_range(f)) m_.property(quadric_, v) += q;
     }
     for (auto h : m_.halfedges()) m_.property(fail0_, h) = m_.property(fail1_, h) = 0;
+    if (p_.prevent_self_intersections) {
+      // Cells of four times the bound: a dense face sits in one or two, a query box of a
+      // collapse's new faces spans a few.
+      grid_ = std::make_unique<simplify_detail::FaceGrid>(4.0 * tol_, m_.n_faces());
+      for (auto f : m_.faces()) grid_insert(f);
+    }
     next_compact_ = 2 * m_.n_vertices() + 1024;
     heap_.reserve(next_compact_ + 1);
     for (auto v : m_.vertices()) push_vertex(v);
@@ -177,6 +185,50 @@ class LazyDecimater {
     uint32_t h, ver0;
     bool operator<(const Entry& o) const { return cost > o.cost; }  // min-heap
   };
+
+  static simplify_detail::Vec vec(const Point& p) { return {p[0], p[1], p[2]}; }
+
+  void grid_insert(FH f) {
+    Point a, b, c;
+    face_points(m_, f, a, b, c);
+    grid_->insert(uint32_t(f.idx()), vec(a), vec(b), vec(c));
+  }
+
+  /// Whether a new face (new_[i] over the vertices new_vh_[i]) crosses a face outside v0's ring.
+  bool crosses_other_faces(const CollapseInfo& ci) {
+    ring_.clear();
+    for (auto f : m_.vf_range(ci.v0)) ring_.push_back(f);
+    for (std::size_t i = 0; i < new_.size(); ++i) {
+      const auto& t = new_[i];
+      simplify_detail::Vec lo, hi;
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min({t[0][k], t[1][k], t[2][k]});
+        hi[k] = std::max({t[0][k], t[1][k], t[2][k]});
+      }
+      const std::array<simplify_detail::Vec, 3> a{vec(t[0]), vec(t[1]), vec(t[2])};
+      bool hit = false;
+      grid_->for_each_near(lo, hi, [&](uint32_t gi) {
+        if (hit) return;
+        const FH g{int(gi)};
+        if (std::find(ring_.begin(), ring_.end(), g) != ring_.end()) return;
+        std::array<simplify_detail::Vec, 3> b;
+        std::array<VH, 3> gv;
+        int k = 0;
+        for (auto v : m_.fv_range(g)) {
+          gv[k] = v;
+          b[k++] = vec(m_.point(v));
+        }
+        shared_.clear();
+        for (int x = 0; x < 3; ++x)
+          for (int y = 0; y < 3; ++y)
+            if (new_vh_[i][x] == gv[y]) shared_.push_back({x, y});
+        // Corners within a thousandth of the bound of the other plane count as on it.
+        if (simplify_detail::triangles_cross(a, b, shared_, 1e-3 * tol_)) hit = true;
+      });
+      if (hit) return true;
+    }
+    return false;
+  }
 
   bool current(const Entry& e) const {
     const HH h(int(e.h));
@@ -253,11 +305,17 @@ class LazyDecimater {
       kept_.push_back(f);
     }
     // faces after the collapse: v0's position replaced by p1
+    new_vh_.clear();
     for (FH f : kept_) {
       std::array<Point, 3> t;
+      std::array<VH, 3> tv;
       int k = 0;
-      for (auto v : m_.fv_range(f)) t[k++] = v == ci.v0 ? ci.p1 : m_.point(v);
+      for (auto v : m_.fv_range(f)) {
+        tv[k] = v == ci.v0 ? ci.v1 : v;
+        t[k++] = v == ci.v0 ? ci.p1 : m_.point(v);
+      }
       new_.push_back(t);
+      new_vh_.push_back(tv);
     }
     // orientation: no face normal turns by more than max_normal_change
     for (std::size_t i = 0; i < kept_.size(); ++i) {
@@ -325,6 +383,8 @@ class LazyDecimater {
         if (!ok) return false;
       }
     }
+    // no new face crosses the rest of the surface (checked last: it is the dearest test)
+    if (grid_ && crosses_other_faces(ci)) return false;
     return true;
   }
 
@@ -338,7 +398,14 @@ class LazyDecimater {
     }
     tmp_.push_back(ci.p0);
     m_.property(quadric_, ci.v1) += m_.property(quadric_, ci.v0);
+    if (grid_) {  // the two faces of the edge go; the kept ones move (kept_ is from bounds_ok(ci))
+      if (ci.fl.is_valid()) grid_->remove(uint32_t(ci.fl.idx()));
+      if (ci.fr.is_valid()) grid_->remove(uint32_t(ci.fr.idx()));
+      for (FH f : kept_) grid_->remove(uint32_t(f.idx()));
+    }
     m_.collapse(ci.v0v1);
+    if (grid_)
+      for (FH f : kept_) grid_insert(f);
     faces_.clear();
     tri_.clear();
     for (auto f : m_.vf_range(ci.v1)) {
@@ -381,7 +448,10 @@ class LazyDecimater {
   std::size_t n_pop_ = 0, n_cur_ = 0, n_col_ = 0;
  private:
   std::vector<std::array<Point, 3>> old_, new_, tri_;
-  std::vector<FH> kept_, faces_;
+  std::vector<std::array<VH, 3>> new_vh_;
+  std::vector<FH> kept_, faces_, ring_;
+  std::vector<std::array<int, 2>> shared_;
+  std::unique_ptr<simplify_detail::FaceGrid> grid_;
   Points tmp_;
 };
 

@@ -356,13 +356,18 @@ class LazyDecimater {
       }
       return false;
     };
+    // The sum only grows: once it exceeds the RMS budget of all the ring's points, the candidate
+    // is refused without measuring the rest (the RMS bound refuses most candidates late in a run).
+    std::size_t n_points = 1;
+    for (auto f : m_.vf_range(ci.v0)) n_points += m_.property(points_, f).size();
+    const double budget = rms2_ * double(n_points);
     if (!near_new(ci.p0, 0)) return false;
     {
       std::size_t i = 0;
       for (auto f : m_.vf_range(ci.v0)) {
         const std::size_t first = (f == ci.fl || f == ci.fr) ? new_.size() : i;
         for (const Point& q : m_.property(points_, f))
-          if (!near_new(q, first)) return false;
+          if (!near_new(q, first) || sum2 > budget) return false;
         if (!(f == ci.fl || f == ci.fr)) ++i;
       }
     }

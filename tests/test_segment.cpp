@@ -415,6 +415,58 @@ TEST(Segment, WritesSegmentedPly) {
   fs::remove_all(dir);
 }
 
+/// Appends a vertical one-sided sheet along x at y, from x0 to x1, from just below the terrain to
+/// `height` above it, as a grid of 0.5 m (a tree crown's side, a rock face or a retaining wall
+/// seen as one wall-like surface with nothing on top). Returns the index of its first face.
+std::size_t add_wall_sheet(TriangleSoup& s, double y, double x0, double x1, double height) {
+  const std::size_t first = s.triangles.size();
+  const int nu = int(std::ceil((x1 - x0) / 0.5)), nv = int(std::ceil((height + 0.1) / 0.5));
+  const uint32_t o = uint32_t(s.positions.size());
+  for (int j = 0; j <= nv; ++j)
+    for (int i = 0; i <= nu; ++i) {
+      const double x = x0 + (x1 - x0) * i / nu;
+      s.positions.push_back({x, y, terrain_z(x, y) - 0.1 + (height + 0.1) * j / nv});
+    }
+  for (int j = 0; j < nv; ++j)
+    for (int i = 0; i < nu; ++i) {
+      const uint32_t a = o + uint32_t(j * (nu + 1) + i), b = a + 1, c = a + uint32_t(nu) + 1, d = c + 1;
+      s.triangles.push_back({a, b, d});  // normal towards -y
+      s.triangles.push_back({a, d, c});
+    }
+  return first;
+}
+
+TEST(Segment, WallWithoutRoofIsABuildingOnlyAtTheCaptureEdge) {
+  // Two houses, a 20 x 4 m wall-like sheet inside the capture, and one 0.2 m from its north edge
+  // (the terrain's rim at y = 44: a building cut by the crop that shows only a wall).
+  Scene sc = make_scene(kBuildings, 64, 44, false);
+  const std::size_t inner = add_wall_sheet(sc.soup, 37.0, 5.0, 25.0, 4.0);
+  const std::size_t edge = add_wall_sheet(sc.soup, 43.8, 30.0, 50.0, 4.0);
+  const std::size_t end = sc.soup.triangles.size();
+  owt::BareEarth be = owt::bare_earth_from_mesh(terrain_only(64, 44, 1.0), 0.5);
+  auto instances_of = [&](const owt::Segmentation& S, std::size_t f0, std::size_t f1) {
+    std::set<int> ids;
+    for (std::size_t f = f0; f < f1; ++f) ids.insert(S.building[f]);
+    return ids;
+  };
+  owt::SegmentParams off;
+  off.building_min_roof_area = 0;
+  const owt::Segmentation without = owt::segment_mesh(sc.soup, &be, off);
+  EXPECT_EQ(without.buildings, 4u);  // the inner sheet is a building without the roof rule
+  EXPECT_EQ(instances_of(without, inner, edge).count(-1), 0u);
+  const owt::Segmentation S = owt::segment_mesh(sc.soup, &be, {});
+  EXPECT_EQ(S.buildings, 3u);
+  EXPECT_EQ(instances_of(S, inner, edge), std::set<int>{-1});  // inner sheet: no building
+  const std::set<int> at_edge = instances_of(S, edge, end);
+  EXPECT_EQ(at_edge.count(-1), 0u);
+  EXPECT_EQ(at_edge.size(), 1u);
+  // The houses are unchanged by the rule.
+  for (std::size_t f = 0; f < inner; ++f) EXPECT_EQ(S.building[f] >= 0, without.building[f] >= 0) << f;
+  owt::SegmentParams bad;
+  bad.building_min_roof_area = -1;
+  EXPECT_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, bad), owt::UsageError);
+}
+
 TEST(Segment, EmptyMeshAndBadParameters) {
   owt::Segmentation S = owt::segment_mesh(TriangleSoup{}, nullptr, {});
   EXPECT_TRUE(S.label.empty());

@@ -103,6 +103,13 @@ struct SegmentParams {
   double building_min_area = 10.0;  ///< planar area (m²) of a building instance
   double building_min_height = 2.5; ///< top above the bare earth (m) of a building instance
   double building_wall_height = 2.0; ///< an instance needs a wall segment at least this tall (m)
+  /// An instance needs a roof segment (|n.z| >= wall_max_nz) of at least this area (m²): a drone
+  /// sees every roof, while the side of a tree crown, a rock face or a retaining wall in a slope
+  /// passes as a wall alone (docs/segment.md, docs/real-data.md). Instances with a face within
+  /// `capture_edge_margin` of the surface's outer boundary are exempt (a building cut by the edge
+  /// of the capture may show only a wall). 0 = off.
+  double building_min_roof_area = 4.0;
+  double capture_edge_margin = 0.5;  ///< metres, horizontally (as lod's partial_margin)
   BareEarthParams bare_earth;       ///< used when no bare earth is given
   int threads = 0;                  ///< 0 = all cores
 };

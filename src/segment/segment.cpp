@@ -8,6 +8,7 @@
 #include <owt/union_find.hpp>
 #include <owt/io.hpp>
 #include <owt/log.hpp>
+#include <owt/outer_boundary.hpp>
 #include <owt/segment.hpp>
 
 #include <algorithm>
@@ -468,7 +469,8 @@ void check_params(const SegmentParams& p) {
       !(p.ground_smoothness >= 0) || !(p.refine_smoothness >= 0) || !(p.convex_eta > 0 && p.convex_eta <= 1) ||
       !(p.absorb_area >= 0) || !(p.absorb_distance >= 0) || !(p.merge_angle_deg >= 0) || !(p.merge_distance >= 0) ||
       !(p.clutter_max_radius >= 0) || !(p.clutter_max_area >= 0) ||
-      p.refine_band < 0 || !(p.building_min_area >= 0) || !(p.ground_seed_height > 0) || p.threads < 0)
+      p.refine_band < 0 || !(p.building_min_area >= 0) || !(p.ground_seed_height > 0) || p.threads < 0 ||
+      !(p.building_min_roof_area >= 0) || !(p.capture_edge_margin >= 0))
     throw UsageError("segment: invalid parameters (distances, areas and angles must be positive; angles < 90°; threads >= 0)");
 }
 
@@ -649,8 +651,11 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   }
   S.seconds_planes = since(t0);
 
-  // 5. instances: connected groups of segmented faces
+  // 5. instances: connected groups of segmented faces with a roof (or at the capture's edge)
   std::vector<int32_t> bld(n, -1);
+  const std::vector<uint8_t> at_edge = P.building_min_roof_area > 0
+                                           ? faces_near_outer_boundary(soup, P.capture_edge_margin)
+                                           : std::vector<uint8_t>(n, 0);
   auto find_instances = [&]() {
     std::fill(bld.begin(), bld.end(), -1);
     int32_t next = 0;
@@ -660,19 +665,20 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
       comp.assign(1, uint32_t(f0));
       bld[f0] = -2;
       double area = 0, top = -INFINITY;
-      bool has_wall = false;
+      bool has_wall = false, has_roof = P.building_min_roof_area <= 0;
       for (std::size_t qi = 0; qi < comp.size(); ++qi) {
         uint32_t f = comp[qi];
         area += g.area[f];
         const Region& r = regions[seg[f]];
         if (std::fabs(r.n.z) < P.wall_max_nz && r.zmax - r.zmin >= P.building_wall_height) has_wall = true;
+        if ((std::fabs(r.n.z) >= P.wall_max_nz && r.a >= P.building_min_roof_area) || at_edge[f]) has_roof = true;
         top = std::max(top, double(g.zhi[f]) - S.bare_earth.height(g.cen[f].x, g.cen[f].y));
         for (int k = 0; k < 3; ++k) {
           int32_t o = g.nb[f][k];
           if (o >= 0 && seg[o] >= 0 && bld[o] == -1) { bld[o] = -2; comp.push_back(uint32_t(o)); }
         }
       }
-      bool ok = area >= P.building_min_area && top >= P.building_min_height && has_wall;
+      bool ok = area >= P.building_min_area && top >= P.building_min_height && has_wall && has_roof;
       for (uint32_t f : comp) { bld[f] = ok ? next : -1; if (!ok) seg[f] = -1; }
       if (ok) ++next;
     }

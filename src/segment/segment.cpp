@@ -486,6 +486,220 @@ const char* to_string(RefineMethod m) {
 }
 
 namespace {
+/// Marks the regions that are wall planes (near-vertical, at least wall_min_height tall) and counts them.
+std::vector<uint8_t> wall_regions(const std::vector<Region>& regions, const SegmentParams& P, std::size_t& count) {
+  std::vector<uint8_t> wall_region(regions.size(), 0);
+  for (std::size_t r = 0; r < regions.size(); ++r)
+    if (std::fabs(regions[r].n.z) < P.wall_max_nz && regions[r].zmax - regions[r].zmin >= P.wall_min_height) {
+      wall_region[r] = 1;
+      ++count;
+    }
+  return wall_region;
+}
+
+/// Ground min-cut over the dual graph: per-face costs from height above bare earth `h`, normal and
+/// wall regions, Katz–Tal weighted smoothness edges. Returns 1 per non-ground face; sets `maxflow`.
+std::vector<uint8_t> ground_cut(const DualGraph& g, const Big<float>& h, const std::vector<int32_t>& reg,
+                                const std::vector<uint8_t>& wall_region, const SegmentParams& P, double* maxflow) {
+  const std::size_t n = g.n;
+  std::vector<double> c0(n), c1(n);  // binary_min_cut takes std::vector
+  const double wscale = P.ground_smoothness * g.mean_edge;
+  // edge slots: each face lists its edges to higher-numbered faces at a prefix-sum offset
+  std::vector<uint32_t> first_edge(n + 1, 0);
+  for (std::size_t f = 0; f < n; ++f)
+    first_edge[f + 1] = first_edge[f] + (g.nb[f][0] > int32_t(f)) + (g.nb[f][1] > int32_t(f)) + (g.nb[f][2] > int32_t(f));
+  std::vector<CutEdge> edges(first_edge[n]);
+  pfor(n, [&](std::size_t f) {
+    double nz = g.nrm[f].z;
+    bool wall = reg[f] >= 0 && wall_region[reg[f]];
+    if (std::fabs(h[f]) < P.ground_seed_height && nz > P.ground_seed_min_nz) { c0[f] = 0; c1[f] = kInf; }
+    else if (wall || h[f] > P.nonground_height) { c0[f] = kInf; c1[f] = 0; }
+    else {
+      double ph = std::exp(-(h[f] / P.ground_height_sigma) * (h[f] / P.ground_height_sigma));
+      double t = std::clamp((nz - 0.2) / 0.4, 0.0, 1.0);
+      double p = ph * t * t * (3 - 2 * t);
+      c0[f] = g.area[f] * (1 - p);
+      c1[f] = g.area[f] * p;
+    }
+    uint32_t e = first_edge[f];
+    for (int k = 0; k < 3; ++k) {
+      int32_t o = g.nb[f][k];
+      if (o > int32_t(f)) edges[e++] = {int32_t(f), o, wscale * g.len[f][k] * g.kt[f][k]};
+    }
+  });
+  first_edge = {};
+  return binary_min_cut(c0, c1, edges, maxflow);
+}
+
+/// Merges adjacent segments whose planes agree within merge_angle_deg and merge_distance; rebuilds regions.
+void merge_coplanar(const DualGraph& g, const SegmentParams& P, std::vector<int32_t>& seg, std::vector<Region>& regions) {
+  UnionFind uf(regions.size());
+  const double cos_m = std::cos(P.merge_angle_deg * M_PI / 180.0);
+  std::vector<std::pair<int32_t, int32_t>> adj;
+  for (std::size_t f = 0; f < g.n; ++f)
+    for (int k = 0; k < 3; ++k) {
+      int32_t o = g.nb[f][k];
+      if (o >= 0 && seg[f] >= 0 && seg[o] >= 0 && seg[f] < seg[o]) adj.emplace_back(seg[f], seg[o]);
+    }
+  std::sort(adj.begin(), adj.end());
+  adj.erase(std::unique(adj.begin(), adj.end()), adj.end());
+  for (auto [a, b] : adj) {
+    const Region &A = regions[a], &B = regions[b];
+    if (dot(A.n, B.n) < cos_m) continue;
+    if (A.dist(B.sc / B.a) > P.merge_distance || B.dist(A.sc / A.a) > P.merge_distance) continue;
+    uf.unite(a, b);
+  }
+  for (auto& s : seg) if (s >= 0) s = uf.find(s);
+  rebuild_regions(g, seg, regions);
+}
+
+/// Grows segments breadth-first into unsegmented non-ground faces within absorb_distance of their plane.
+void grow_into_unplanar(const DualGraph& g, const SegmentParams& P, const std::vector<uint8_t>& nonground,
+                        std::vector<int32_t>& seg, const std::vector<Region>& regions) {
+  std::vector<uint32_t> frontier;
+  for (std::size_t f = 0; f < g.n; ++f) if (seg[f] >= 0) frontier.push_back(uint32_t(f));
+  for (std::size_t qi = 0; qi < frontier.size(); ++qi) {
+    uint32_t f = frontier[qi];
+    for (int k = 0; k < 3; ++k) {
+      int32_t o = g.nb[f][k];
+      if (o < 0 || !nonground[o] || seg[o] >= 0) continue;
+      if (regions[seg[f]].dist(g.cen[o]) > P.absorb_distance) continue;
+      seg[o] = seg[f];
+      frontier.push_back(uint32_t(o));
+    }
+  }
+}
+
+/// Small unplanar non-ground patches (below absorb_area) enclosed by segments join the neighbouring
+/// segment with the longest shared edge.
+void join_small_patches(const DualGraph& g, const SegmentParams& P, const std::vector<uint8_t>& nonground,
+                        std::vector<int32_t>& seg) {
+  const std::size_t n = g.n;
+  std::vector<uint8_t> seen(n, 0);
+  std::vector<uint32_t> patch;
+  for (std::size_t f0 = 0; f0 < n; ++f0) {
+    if (!nonground[f0] || seg[f0] >= 0 || seen[f0]) continue;
+    patch.assign(1, uint32_t(f0));
+    seen[f0] = 1;
+    double area = 0;
+    std::vector<std::pair<int32_t, double>> contact;
+    for (std::size_t qi = 0; qi < patch.size(); ++qi) {
+      uint32_t f = patch[qi];
+      area += g.area[f];
+      for (int k = 0; k < 3; ++k) {
+        int32_t o = g.nb[f][k];
+        if (o < 0 || !nonground[o]) continue;
+        if (seg[o] >= 0) { contact.emplace_back(seg[o], g.len[f][k]); continue; }
+        if (!seen[o]) { seen[o] = 1; patch.push_back(uint32_t(o)); }
+      }
+    }
+    if (area >= P.absorb_area || contact.empty()) continue;
+    std::sort(contact.begin(), contact.end());
+    int32_t best = -1; double best_len = -1;
+    for (std::size_t i = 0; i < contact.size();) {
+      std::size_t j = i; double l = 0;
+      while (j < contact.size() && contact[j].first == contact[i].first) l += contact[j++].second;
+      if (l > best_len) { best_len = l; best = contact[i].first; }
+      i = j;
+    }
+    for (uint32_t f : patch) seg[f] = best;
+  }
+}
+
+/// Absorption: dissolves tiny or narrow segments, then grows segments into unplanar non-ground
+/// faces near their plane and lets small enclosed patches join a neighbour; rebuilds regions.
+void absorb_segments(const DualGraph& g, const SegmentParams& P, const std::vector<uint8_t>& nonground,
+                     std::vector<int32_t>& seg, std::vector<Region>& regions) {
+  for (auto& s : seg) if (s >= 0 && (regions[s].a < P.absorb_area || regions[s].width() < P.absorb_width)) s = -1;
+  rebuild_regions(g, seg, regions);
+  grow_into_unplanar(g, P, nonground, seg, regions);
+  join_small_patches(g, P, nonground, seg);
+  rebuild_regions(g, seg, regions);
+}
+
+/// Clutter: curved segments (tree crowns, blobs) are not planes; their faces lose the segment and
+/// end as label 2 (absorption is over, and refinement only moves faces between building segments).
+/// Returns the number of segments dropped; rebuilds regions.
+std::size_t drop_curved_clutter(const DualGraph& g, const SegmentParams& P, std::vector<int32_t>& seg,
+                                std::vector<Region>& regions) {
+  std::size_t dropped = 0;
+  const auto curv = region_curvatures(g, seg, regions, 12);
+  std::vector<uint8_t> curved(regions.size(), 0);
+  for (std::size_t r = 0; r < regions.size(); ++r) {
+    curved[r] = curv[r][1] * P.clutter_max_radius > 1 && regions[r].a < P.clutter_max_area;
+    dropped += curved[r];
+  }
+  for (auto& sg : seg) if (sg >= 0 && curved[sg]) sg = -1;
+  rebuild_regions(g, seg, regions);
+  return dropped;
+}
+
+/// Building instances: connected groups of segmented faces with enough area, height above bare
+/// earth and a wall. Writes the instance per face to `bld` (-1 none), unsegments the faces of
+/// rejected groups and returns the number of instances.
+int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEarth& bare_earth,
+                       const std::vector<Region>& regions, std::vector<int32_t>& seg, std::vector<int32_t>& bld) {
+  std::fill(bld.begin(), bld.end(), -1);
+  int32_t next = 0;
+  std::vector<uint32_t> comp;
+  for (std::size_t f0 = 0; f0 < g.n; ++f0) {
+    if (seg[f0] < 0 || bld[f0] != -1) continue;
+    comp.assign(1, uint32_t(f0));
+    bld[f0] = -2;
+    double area = 0, top = -INFINITY;
+    bool has_wall = false;
+    for (std::size_t qi = 0; qi < comp.size(); ++qi) {
+      uint32_t f = comp[qi];
+      area += g.area[f];
+      const Region& r = regions[seg[f]];
+      if (std::fabs(r.n.z) < P.wall_max_nz && r.zmax - r.zmin >= P.building_wall_height) has_wall = true;
+      top = std::max(top, double(g.zhi[f]) - bare_earth.height(g.cen[f].x, g.cen[f].y));
+      for (int k = 0; k < 3; ++k) {
+        int32_t o = g.nb[f][k];
+        if (o >= 0 && seg[o] >= 0 && bld[o] == -1) { bld[o] = -2; comp.push_back(uint32_t(o)); }
+      }
+    }
+    bool ok = area >= P.building_min_area && top >= P.building_min_height && has_wall;
+    for (uint32_t f : comp) { bld[f] = ok ? next : -1; if (!ok) seg[f] = -1; }
+    if (ok) ++next;
+  }
+  return next;
+}
+
+/// Fills the per-face labels, segments and buildings, the face counts and the plane table of `S`.
+void fill_outputs(const std::vector<uint8_t>& nonground, const std::vector<int32_t>& seg, const std::vector<int32_t>& bld,
+                  const std::vector<Region>& regions, const SegmentParams& P, Segmentation& S) {
+  const std::size_t n = nonground.size();
+  for (std::size_t f = 0; f < n; ++f) {
+    S.label[f] = nonground[f] ? (seg[f] >= 0 ? 1 : 2) : 0;
+    S.segment[f] = nonground[f] ? seg[f] : -1;
+    S.building[f] = nonground[f] && seg[f] >= 0 ? bld[f] : -1;
+    if (S.label[f] == 0) ++S.ground_faces; else if (S.label[f] == 1) ++S.building_faces; else ++S.other_faces;
+  }
+  S.planes.resize(regions.size());
+  for (std::size_t f = 0; f < n; ++f) if (S.segment[f] >= 0) S.planes[S.segment[f]].building = S.building[f];
+  for (std::size_t r = 0; r < regions.size(); ++r) {
+    Plane& p = S.planes[r];
+    p.n = regions[r].n; p.d = regions[r].d; p.area = regions[r].a;
+    p.zmin = regions[r].zmin; p.zmax = regions[r].zmax;
+    p.type = std::fabs(p.n.z) < P.wall_max_nz ? PlaneType::wall : PlaneType::roof;
+    (p.type == PlaneType::wall ? S.walls : S.roofs)++;
+  }
+}
+
+/// Logs the stage timings at verbose level.
+void log_timings(const Segmentation& S, std::size_t n) {
+  if (verbosity() < Verbosity::verbose) return;
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "segment: %zu faces, %s bare earth %.2f s, graph %.2f s, initial planes %.2f s, ground cut %.2f s, "
+                "planes %.2f s (%zu curved clutter segments dropped), instances %.2f s, refine %.2f s, total %.2f s",
+                n, S.bare_earth_estimated ? "estimated" : "given", S.seconds_bare_earth, S.seconds_graph,
+                S.seconds_initial, S.seconds_maxflow, S.seconds_planes, S.clutter_segments, S.seconds_instances, S.seconds_refine,
+                S.seconds_total);
+  log_verbose(buf);
+}
+
 Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P,
                               const FaceAdjacency* given_adjacency) {
   const auto t_start = Clock::now();
@@ -523,163 +737,26 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   std::vector<Region> regions;
   std::vector<int32_t> reg = grow_regions(g, std::vector<uint8_t>(n, 1), P, regions);
   S.initial_planes = regions.size();
-  std::vector<uint8_t> wall_region(regions.size(), 0);
-  for (std::size_t r = 0; r < regions.size(); ++r)
-    if (std::fabs(regions[r].n.z) < P.wall_max_nz && regions[r].zmax - regions[r].zmin >= P.wall_min_height) {
-      wall_region[r] = 1;
-      ++S.wall_seed_planes;
-    }
+  const std::vector<uint8_t> wall_region = wall_regions(regions, P, S.wall_seed_planes);
   S.seconds_initial = since(t0);
 
   // 3. ground cut
   t0 = Clock::now();
-  std::vector<double> c0(n), c1(n);  // binary_min_cut takes std::vector
-  const double wscale = P.ground_smoothness * g.mean_edge;
-  // edge slots: each face lists its edges to higher-numbered faces at a prefix-sum offset
-  std::vector<uint32_t> first_edge(n + 1, 0);
-  for (std::size_t f = 0; f < n; ++f)
-    first_edge[f + 1] = first_edge[f] + (g.nb[f][0] > int32_t(f)) + (g.nb[f][1] > int32_t(f)) + (g.nb[f][2] > int32_t(f));
-  std::vector<CutEdge> edges(first_edge[n]);
-  pfor(n, [&](std::size_t f) {
-    double nz = g.nrm[f].z;
-    bool wall = reg[f] >= 0 && wall_region[reg[f]];
-    if (std::fabs(h[f]) < P.ground_seed_height && nz > P.ground_seed_min_nz) { c0[f] = 0; c1[f] = kInf; }
-    else if (wall || h[f] > P.nonground_height) { c0[f] = kInf; c1[f] = 0; }
-    else {
-      double ph = std::exp(-(h[f] / P.ground_height_sigma) * (h[f] / P.ground_height_sigma));
-      double t = std::clamp((nz - 0.2) / 0.4, 0.0, 1.0);
-      double p = ph * t * t * (3 - 2 * t);
-      c0[f] = g.area[f] * (1 - p);
-      c1[f] = g.area[f] * p;
-    }
-    uint32_t e = first_edge[f];
-    for (int k = 0; k < 3; ++k) {
-      int32_t o = g.nb[f][k];
-      if (o > int32_t(f)) edges[e++] = {int32_t(f), o, wscale * g.len[f][k] * g.kt[f][k]};
-    }
-  });
-  first_edge = {};
-  std::vector<uint8_t> nonground = binary_min_cut(c0, c1, edges, &S.maxflow);
-  edges.clear(); edges.shrink_to_fit();
+  std::vector<uint8_t> nonground = ground_cut(g, h, reg, wall_region, P, &S.maxflow);
   S.seconds_maxflow = since(t0);
 
   // 4. planes of the non-ground faces
   t0 = Clock::now();
   std::vector<int32_t> seg = grow_regions(g, nonground, P, regions);
-  // merge adjacent near-coplanar segments
-  {
-    UnionFind uf(regions.size());
-    const double cos_m = std::cos(P.merge_angle_deg * M_PI / 180.0);
-    std::vector<std::pair<int32_t, int32_t>> adj;
-    for (std::size_t f = 0; f < n; ++f)
-      for (int k = 0; k < 3; ++k) {
-        int32_t o = g.nb[f][k];
-        if (o >= 0 && seg[f] >= 0 && seg[o] >= 0 && seg[f] < seg[o]) adj.emplace_back(seg[f], seg[o]);
-      }
-    std::sort(adj.begin(), adj.end());
-    adj.erase(std::unique(adj.begin(), adj.end()), adj.end());
-    for (auto [a, b] : adj) {
-      const Region &A = regions[a], &B = regions[b];
-      if (dot(A.n, B.n) < cos_m) continue;
-      if (A.dist(B.sc / B.a) > P.merge_distance || B.dist(A.sc / A.a) > P.merge_distance) continue;
-      uf.unite(a, b);
-    }
-    for (auto& s : seg) if (s >= 0) s = uf.find(s);
-    rebuild_regions(g, seg, regions);
-  }
-  // absorb: dissolve tiny segments, then grow segments into unplanar non-ground faces near their plane
-  for (auto& s : seg) if (s >= 0 && (regions[s].a < P.absorb_area || regions[s].width() < P.absorb_width)) s = -1;
-  rebuild_regions(g, seg, regions);
-  {
-    std::vector<uint32_t> frontier;
-    for (std::size_t f = 0; f < n; ++f) if (seg[f] >= 0) frontier.push_back(uint32_t(f));
-    for (std::size_t qi = 0; qi < frontier.size(); ++qi) {
-      uint32_t f = frontier[qi];
-      for (int k = 0; k < 3; ++k) {
-        int32_t o = g.nb[f][k];
-        if (o < 0 || !nonground[o] || seg[o] >= 0) continue;
-        if (regions[seg[f]].dist(g.cen[o]) > P.absorb_distance) continue;
-        seg[o] = seg[f];
-        frontier.push_back(uint32_t(o));
-      }
-    }
-    // small unplanar patches enclosed by segments join the neighbour with the longest shared edge
-    std::vector<uint8_t> seen(n, 0);
-    std::vector<uint32_t> patch;
-    for (std::size_t f0 = 0; f0 < n; ++f0) {
-      if (!nonground[f0] || seg[f0] >= 0 || seen[f0]) continue;
-      patch.assign(1, uint32_t(f0));
-      seen[f0] = 1;
-      double area = 0;
-      std::vector<std::pair<int32_t, double>> contact;
-      for (std::size_t qi = 0; qi < patch.size(); ++qi) {
-        uint32_t f = patch[qi];
-        area += g.area[f];
-        for (int k = 0; k < 3; ++k) {
-          int32_t o = g.nb[f][k];
-          if (o < 0 || !nonground[o]) continue;
-          if (seg[o] >= 0) { contact.emplace_back(seg[o], g.len[f][k]); continue; }
-          if (!seen[o]) { seen[o] = 1; patch.push_back(uint32_t(o)); }
-        }
-      }
-      if (area >= P.absorb_area || contact.empty()) continue;
-      std::sort(contact.begin(), contact.end());
-      int32_t best = -1; double best_len = -1;
-      for (std::size_t i = 0; i < contact.size();) {
-        std::size_t j = i; double l = 0;
-        while (j < contact.size() && contact[j].first == contact[i].first) l += contact[j++].second;
-        if (l > best_len) { best_len = l; best = contact[i].first; }
-        i = j;
-      }
-      for (uint32_t f : patch) seg[f] = best;
-    }
-    rebuild_regions(g, seg, regions);
-  }
-  // clutter: curved segments (tree crowns, blobs) are not planes; their faces lose the segment and
-  // end as label 2 (absorption is over, and refinement only moves faces between building segments)
-  if (P.clutter_max_radius > 0 && !regions.empty()) {
-    const auto curv = region_curvatures(g, seg, regions, 12);
-    std::vector<uint8_t> curved(regions.size(), 0);
-    for (std::size_t r = 0; r < regions.size(); ++r) {
-      curved[r] = curv[r][1] * P.clutter_max_radius > 1 && regions[r].a < P.clutter_max_area;
-      S.clutter_segments += curved[r];
-    }
-    for (auto& sg : seg) if (sg >= 0 && curved[sg]) sg = -1;
-    rebuild_regions(g, seg, regions);
-  }
+  merge_coplanar(g, P, seg, regions);
+  absorb_segments(g, P, nonground, seg, regions);
+  if (P.clutter_max_radius > 0 && !regions.empty()) S.clutter_segments += drop_curved_clutter(g, P, seg, regions);
   S.seconds_planes = since(t0);
 
   // 5. instances: connected groups of segmented faces
   std::vector<int32_t> bld(n, -1);
-  auto find_instances = [&]() {
-    std::fill(bld.begin(), bld.end(), -1);
-    int32_t next = 0;
-    std::vector<uint32_t> comp;
-    for (std::size_t f0 = 0; f0 < n; ++f0) {
-      if (seg[f0] < 0 || bld[f0] != -1) continue;
-      comp.assign(1, uint32_t(f0));
-      bld[f0] = -2;
-      double area = 0, top = -INFINITY;
-      bool has_wall = false;
-      for (std::size_t qi = 0; qi < comp.size(); ++qi) {
-        uint32_t f = comp[qi];
-        area += g.area[f];
-        const Region& r = regions[seg[f]];
-        if (std::fabs(r.n.z) < P.wall_max_nz && r.zmax - r.zmin >= P.building_wall_height) has_wall = true;
-        top = std::max(top, double(g.zhi[f]) - S.bare_earth.height(g.cen[f].x, g.cen[f].y));
-        for (int k = 0; k < 3; ++k) {
-          int32_t o = g.nb[f][k];
-          if (o >= 0 && seg[o] >= 0 && bld[o] == -1) { bld[o] = -2; comp.push_back(uint32_t(o)); }
-        }
-      }
-      bool ok = area >= P.building_min_area && top >= P.building_min_height && has_wall;
-      for (uint32_t f : comp) { bld[f] = ok ? next : -1; if (!ok) seg[f] = -1; }
-      if (ok) ++next;
-    }
-    return next;
-  };
   t0 = Clock::now();
-  find_instances();
+  find_instances(g, P, S.bare_earth, regions, seg, bld);
   rebuild_regions(g, seg, regions);
   S.seconds_instances = since(t0);
 
@@ -691,37 +768,13 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   }
   S.seconds_refine = since(t0);
   t0 = Clock::now();
-  S.buildings = std::size_t(find_instances());
+  S.buildings = std::size_t(find_instances(g, P, S.bare_earth, regions, seg, bld));
   rebuild_regions(g, seg, regions);
   S.seconds_instances += since(t0);
 
-  // outputs
-  for (std::size_t f = 0; f < n; ++f) {
-    S.label[f] = nonground[f] ? (seg[f] >= 0 ? 1 : 2) : 0;
-    S.segment[f] = nonground[f] ? seg[f] : -1;
-    S.building[f] = nonground[f] && seg[f] >= 0 ? bld[f] : -1;
-    if (S.label[f] == 0) ++S.ground_faces; else if (S.label[f] == 1) ++S.building_faces; else ++S.other_faces;
-  }
-  S.planes.resize(regions.size());
-  for (std::size_t f = 0; f < n; ++f) if (S.segment[f] >= 0) S.planes[S.segment[f]].building = S.building[f];
-  for (std::size_t r = 0; r < regions.size(); ++r) {
-    Plane& p = S.planes[r];
-    p.n = regions[r].n; p.d = regions[r].d; p.area = regions[r].a;
-    p.zmin = regions[r].zmin; p.zmax = regions[r].zmax;
-    p.type = std::fabs(p.n.z) < P.wall_max_nz ? PlaneType::wall : PlaneType::roof;
-    (p.type == PlaneType::wall ? S.walls : S.roofs)++;
-  }
+  fill_outputs(nonground, seg, bld, regions, P, S);
   S.seconds_total = since(t_start);
-  if (verbosity() >= Verbosity::verbose) {
-    char buf[512];
-    std::snprintf(buf, sizeof buf,
-                  "segment: %zu faces, %s bare earth %.2f s, graph %.2f s, initial planes %.2f s, ground cut %.2f s, "
-                  "planes %.2f s (%zu curved clutter segments dropped), instances %.2f s, refine %.2f s, total %.2f s",
-                  n, S.bare_earth_estimated ? "estimated" : "given", S.seconds_bare_earth, S.seconds_graph,
-                  S.seconds_initial, S.seconds_maxflow, S.seconds_planes, S.clutter_segments, S.seconds_instances, S.seconds_refine,
-                  S.seconds_total);
-    log_verbose(buf);
-  }
+  log_timings(S, n);
   return S;
 }
 

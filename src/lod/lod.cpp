@@ -569,8 +569,12 @@ std::string validate_model(const BuildingModel& m, const LodParams& params) {
   return {};
 }
 
-std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmentation& seg,
-                                        const LodParams& params) {
+namespace {
+
+using EdgeMap = std::unordered_map<uint64_t, uint32_t>;
+
+/// Throws UsageError when a LodParams value is out of range.
+void check_lod_params(const LodParams& params) {
   if (!(params.min_run_length > 0) || !(params.corner_merge_distance >= 0) || !(params.max_corner_shift > 0) ||
       !(params.planarity_tolerance > 0) || !(params.corner_regularization >= 0) || params.fill_rings < 0 ||
       !(params.fill_max_distance >= 0) || !(params.footprint_simplify >= 0) ||
@@ -582,28 +586,40 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
       params.max_roof_planes < 1 || params.max_lines < 0)
     throw UsageError("lod: bad parameters (min_run_length, max_corner_shift, planarity_tolerance > 0; "
                      "corner_merge_distance, corner_regularization, fill_rings, fill_max_distance, footprint_simplify, coplanar_angle_deg, coplanar_distance, vertical_wall_deg >= 0; ground_quantile in [0, 1]; roof-driven: footprint_cell, min_edge_length, label_truncation, bbox_tolerance > 0, max_roof_planes >= 1)");
+}
+
+/// Directed edges (edge_key) -> face of every non-ground face and of the ground faces touching one
+/// (the rest of the ground is outside every building anyway; a missing opposite edge is a mesh boundary).
+EdgeMap building_edges(const TriangleSoup& soup, const Segmentation& seg) {
   const std::size_t nf = soup.num_faces();
-  if (seg.label.size() != nf || seg.segment.size() != nf || seg.building.size() != nf)
-    throw UsageError("lod: the segmentation has " + std::to_string(seg.label.size()) + " labels for " +
-                     std::to_string(nf) + " faces");
-  int nb = int(seg.buildings);
-  for (std::size_t f = 0; f < nf; ++f) nb = std::max(nb, seg.building[f] + 1);
-  // Directed edges of every non-ground face and of the ground faces touching one (the rest of
-  // the ground is outside every building anyway; a missing opposite edge is a mesh boundary).
   std::vector<char> near_building(soup.num_vertices(), 0);
   for (std::size_t f = 0; f < nf; ++f)
     if (seg.label[f] != 0)
       for (int k = 0; k < 3; ++k) near_building[soup.triangles[f][k]] = 1;
-  std::unordered_map<uint64_t, uint32_t> dmap;
+  EdgeMap dmap;
   for (std::size_t f = 0; f < nf; ++f) {
     const Tri& t = soup.triangles[f];
     if (seg.label[f] == 0 && !near_building[t[0]] && !near_building[t[1]] && !near_building[t[2]]) continue;
     for (int k = 0; k < 3; ++k) dmap.emplace(edge_key(t[k], t[(k + 1) % 3]), uint32_t(f));
   }
-  // Building and segment per face, with the unassigned non-ground faces next to a building
-  // (rounded corners, unplanar strips, small clutter) grown into the adjacent segment whose plane
-  // is nearest, ring by ring.
-  std::vector<int32_t> fbuild(nf, -1), fseg(nf, -1);
+  return dmap;
+}
+
+/// The face across edge k of face f in `dmap` (-1 when there is none).
+int64_t across(const TriangleSoup& soup, const EdgeMap& dmap, uint32_t f, int k) {
+  const Tri& t = soup.triangles[f];
+  auto it = dmap.find(edge_key(t[(k + 1) % 3], t[k]));
+  return it == dmap.end() ? -1 : int64_t(it->second);
+}
+
+/// Building and segment per face, with the unassigned non-ground faces next to a building
+/// (rounded corners, unplanar strips, small clutter) grown into the adjacent segment whose plane
+/// is nearest, ring by ring (fill_rings, fill_max_distance).
+void assign_faces(const TriangleSoup& soup, const Segmentation& seg, const EdgeMap& dmap, const LodParams& params,
+                  std::vector<int32_t>& fbuild, std::vector<int32_t>& fseg) {
+  const std::size_t nf = soup.num_faces();
+  fbuild.assign(nf, -1);
+  fseg.assign(nf, -1);
   std::vector<uint32_t> frontier;
   const auto valid_seg = [&](int s) { return s >= 0 && std::size_t(s) < seg.planes.size(); };
   for (std::size_t f = 0; f < nf; ++f)
@@ -612,16 +628,11 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
       fseg[f] = seg.segment[f];
       frontier.push_back(uint32_t(f));
     }
-  const auto neighbour = [&](uint32_t f, int k) -> int64_t {
-    const Tri& t = soup.triangles[f];
-    auto it = dmap.find(edge_key(t[(k + 1) % 3], t[k]));
-    return it == dmap.end() ? -1 : int64_t(it->second);
-  };
   for (int ring = 0; ring < params.fill_rings && !frontier.empty(); ++ring) {
     std::vector<uint32_t> cand;
     for (uint32_t f : frontier)
       for (int k = 0; k < 3; ++k) {
-        const int64_t g = neighbour(f, k);
+        const int64_t g = across(soup, dmap, f, k);
         if (g >= 0 && fseg[g] < 0 && seg.label[g] != 0) cand.push_back(uint32_t(g));
       }
     std::sort(cand.begin(), cand.end());
@@ -632,7 +643,7 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
       int best = -1;
       double best_d = params.fill_max_distance;
       for (int k = 0; k < 3; ++k) {
-        const int64_t h = neighbour(g, k);
+        const int64_t h = across(soup, dmap, g, k);
         if (h < 0 || fseg[h] < 0) continue;
         const Plane& pl = seg.planes[fseg[h]];
         const double d = std::abs(dot(pl.n, c) + pl.d);
@@ -647,301 +658,399 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
       frontier.push_back(g);
     }
   }
-  // Adjacent segments of a building whose planes agree within coplanar_angle_deg and
-  // coplanar_distance become one region with a refitted plane (a slightly bent wall split in
-  // two would otherwise give a corner between nearly parallel planes).
-  std::vector<Plane> planes = seg.planes;
-  if (params.coplanar_angle_deg > 0) {
-    const std::size_t np = planes.size();
-    std::vector<Vec3> csum(np, Vec3{0, 0, 0}), nsum(np, Vec3{0, 0, 0});
-    std::vector<double> area(np, 0.0);
-    for (std::size_t f = 0; f < nf; ++f) {
-      if (fseg[f] < 0) continue;
-      const Vec3 a = soup.corner(f, 0), b2 = soup.corner(f, 1), c = soup.corner(f, 2);
-      const Vec3 av = triangle_area_vector(a, b2, c);
-      const double ar = 0.5 * norm(av);
-      csum[fseg[f]] += ar * (a + b2 + c) / 3.0;
-      nsum[fseg[f]] += 0.5 * av;
-      area[fseg[f]] += ar;
-    }
-    const double cos_max = std::cos(params.coplanar_angle_deg * M_PI / 180.0);
-    UnionFind<int> groups(np);
-    for (std::size_t f = 0; f < nf; ++f) {
-      if (fseg[f] < 0) continue;
-      for (int k = 0; k < 3; ++k) {
-        const int64_t g = neighbour(uint32_t(f), k);
-        if (g < 0 || fseg[g] < 0 || fseg[g] == fseg[f] || fbuild[g] != fbuild[f]) continue;
-        const int a = fseg[f], c = fseg[g];
-        if (groups.find(a) == groups.find(c) || area[a] <= 0 || area[c] <= 0) continue;
-        const Vec3 na = normalized(planes[a].n), nc = normalized(planes[c].n);
-        const Vec3 ca = csum[a] / area[a], cc = csum[c] / area[c];
-        if (dot(na, nc) >= cos_max && std::abs(dot(na, cc) + planes[a].d) < params.coplanar_distance &&
-            std::abs(dot(nc, ca) + planes[c].d) < params.coplanar_distance)
-          groups.unite(a, c);
-      }
-    }
-    std::vector<Vec3> gc(np, Vec3{0, 0, 0}), gn(np, Vec3{0, 0, 0});
-    std::vector<double> ga(np, 0.0), gbest(np, -1.0);
-    std::vector<int> merged_count(np, 0);
-    for (std::size_t i = 0; i < np; ++i) {
-      const int r = groups.find(int(i));
-      gc[r] += csum[i];
-      gn[r] += nsum[i];
-      ga[r] += area[i];
-      ++merged_count[r];
-      if (area[i] > gbest[r]) {
-        gbest[r] = area[i];
-        planes[r].type = seg.planes[i].type;
-      }
-    }
-    for (std::size_t r = 0; r < np; ++r)
-      if (merged_count[r] > 1 && ga[r] > 0 && norm(gn[r]) > 0) {
-        planes[r].n = normalized(gn[r]);
-        planes[r].d = -dot(planes[r].n, gc[r] / ga[r]);
-        planes[r].area = ga[r];
-      }
-    for (std::size_t f = 0; f < nf; ++f)
-      if (fseg[f] >= 0) fseg[f] = groups.find(fseg[f]);
+}
+
+/// Adjacent segments of a building whose planes agree within coplanar_angle_deg and
+/// coplanar_distance become one region with a refitted plane (a slightly bent wall split in
+/// two would otherwise give a corner between nearly parallel planes); fseg is renumbered to
+/// the group's representative, whose entry of `planes` (a copy of seg.planes) is refitted.
+void merge_coplanar_segments(const TriangleSoup& soup, const Segmentation& seg, const EdgeMap& dmap,
+                             const LodParams& params, const std::vector<int32_t>& fbuild, std::vector<int32_t>& fseg,
+                             std::vector<Plane>& planes) {
+  const std::size_t nf = soup.num_faces();
+  const std::size_t np = planes.size();
+  std::vector<Vec3> csum(np, Vec3{0, 0, 0}), nsum(np, Vec3{0, 0, 0});
+  std::vector<double> area(np, 0.0);
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (fseg[f] < 0) continue;
+    const Vec3 a = soup.corner(f, 0), b2 = soup.corner(f, 1), c = soup.corner(f, 2);
+    const Vec3 av = triangle_area_vector(a, b2, c);
+    const double ar = 0.5 * norm(av);
+    csum[fseg[f]] += ar * (a + b2 + c) / 3.0;
+    nsum[fseg[f]] += 0.5 * av;
+    area[fseg[f]] += ar;
   }
-  // Walls within vertical_wall_deg of vertical become exactly vertical, through the area
-  // centroid of their faces (a wall foot rounded by the remesher tilts the fitted plane).
-  if (params.vertical_wall_deg > 0) {
-    const std::size_t np = planes.size();
-    std::vector<Vec3> csum(np, Vec3{0, 0, 0});
-    std::vector<double> area(np, 0.0);
-    for (std::size_t f = 0; f < nf; ++f) {
-      if (fseg[f] < 0) continue;
-      const Vec3 a = soup.corner(f, 0), b2 = soup.corner(f, 1), c = soup.corner(f, 2);
-      const double ar = triangle_area(a, b2, c);
-      csum[fseg[f]] += ar * (a + b2 + c) / 3.0;
-      area[fseg[f]] += ar;
-    }
-    const double sin_max = std::sin(params.vertical_wall_deg * M_PI / 180.0);
-    for (std::size_t r = 0; r < np; ++r) {
-      if (planes[r].type != PlaneType::wall || !(area[r] > 0)) continue;
-      const Vec3 n = normalized(planes[r].n);
-      const Vec3 h{n.x, n.y, 0.0};
-      if (std::abs(n.z) >= sin_max || !(norm(h) > 0)) continue;
-      planes[r].n = normalized(h);
-      planes[r].d = -dot(planes[r].n, csum[r] / area[r]);
+  const double cos_max = std::cos(params.coplanar_angle_deg * M_PI / 180.0);
+  UnionFind<int> groups(np);
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (fseg[f] < 0) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int64_t g = across(soup, dmap, uint32_t(f), k);
+      if (g < 0 || fseg[g] < 0 || fseg[g] == fseg[f] || fbuild[g] != fbuild[f]) continue;
+      const int a = fseg[f], c = fseg[g];
+      if (groups.find(a) == groups.find(c) || area[a] <= 0 || area[c] <= 0) continue;
+      const Vec3 na = normalized(planes[a].n), nc = normalized(planes[c].n);
+      const Vec3 ca = csum[a] / area[a], cc = csum[c] / area[c];
+      if (dot(na, nc) >= cos_max && std::abs(dot(na, cc) + planes[a].d) < params.coplanar_distance &&
+          std::abs(dot(nc, ca) + planes[c].d) < params.coplanar_distance)
+        groups.unite(a, c);
     }
   }
-  std::vector<std::vector<uint32_t>> faces(std::size_t(std::max(nb, 0)));
+  std::vector<Vec3> gc(np, Vec3{0, 0, 0}), gn(np, Vec3{0, 0, 0});
+  std::vector<double> ga(np, 0.0), gbest(np, -1.0);
+  std::vector<int> merged_count(np, 0);
+  for (std::size_t i = 0; i < np; ++i) {
+    const int r = groups.find(int(i));
+    gc[r] += csum[i];
+    gn[r] += nsum[i];
+    ga[r] += area[i];
+    ++merged_count[r];
+    if (area[i] > gbest[r]) {
+      gbest[r] = area[i];
+      planes[r].type = seg.planes[i].type;
+    }
+  }
+  for (std::size_t r = 0; r < np; ++r)
+    if (merged_count[r] > 1 && ga[r] > 0 && norm(gn[r]) > 0) {
+      planes[r].n = normalized(gn[r]);
+      planes[r].d = -dot(planes[r].n, gc[r] / ga[r]);
+      planes[r].area = ga[r];
+    }
   for (std::size_t f = 0; f < nf; ++f)
-    if (fbuild[f] >= 0) faces[fbuild[f]].push_back(uint32_t(f));
-  // Buildings cut by the edge of the capture: a face within partial_margin of a vertex of the
-  // mesh's outer boundary (the boundary loop with the largest horizontal extent).
-  std::vector<char> partial(std::size_t(std::max(nb, 0)), 0);
-  {
-    std::unordered_map<uint64_t, uint32_t> all;
-    all.reserve(3 * nf);
-    for (std::size_t f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k) all.emplace(edge_key(soup.triangles[f][k], soup.triangles[f][(k + 1) % 3]), 0);
-    std::unordered_map<uint32_t, uint32_t> bnext;
-    for (std::size_t f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k) {
-        const uint32_t u = soup.triangles[f][k], v = soup.triangles[f][(k + 1) % 3];
-        if (!all.count(edge_key(v, u))) bnext[u] = v;
-      }
-    std::vector<uint32_t> best_loop;
-    double best_extent = -1;
-    std::unordered_map<uint32_t, char> seen;
-    for (const auto& [s0, unused] : bnext) {
-      if (seen.count(s0)) continue;
-      std::vector<uint32_t> loop;
-      uint32_t v = s0;
-      Box3 box;
-      for (std::size_t guard = 0; guard <= bnext.size() && !seen.count(v); ++guard) {
-        seen[v] = 1;
-        loop.push_back(v);
-        box.extend(soup.positions[v]);
-        auto it = bnext.find(v);
-        if (it == bnext.end()) break;
-        v = it->second;
-      }
-      const double ext = box.empty() ? 0 : box.extent().x * box.extent().y;
-      if (ext > best_extent) { best_extent = ext; best_loop.swap(loop); }
-    }
-    const double cell = std::max(params.partial_margin, 1e-3);
-    std::unordered_map<uint64_t, std::vector<uint32_t>> hash;
-    const auto key = [&](long long i, long long j) { return (uint64_t(uint32_t(i)) << 32) | uint32_t(j); };
-    for (uint32_t v : best_loop)
-      hash[key(std::llround(std::floor(soup.positions[v].x / cell)), std::llround(std::floor(soup.positions[v].y / cell)))].push_back(v);
-    if (!hash.empty())
-      for (std::size_t f = 0; f < nf && params.partial_margin > 0; ++f) {
-        const int b = fbuild[f];
-        if (b < 0 || partial[b]) continue;
-        for (int k = 0; k < 3 && !partial[b]; ++k) {
-          const Vec3 p = soup.corner(f, k);
-          const long long ci = std::llround(std::floor(p.x / cell)), cj = std::llround(std::floor(p.y / cell));
-          for (long long di = -1; di <= 1 && !partial[b]; ++di)
-            for (long long dj = -1; dj <= 1 && !partial[b]; ++dj) {
-              auto it = hash.find(key(ci + di, cj + dj));
-              if (it == hash.end()) continue;
-              for (uint32_t v : it->second)
-                if (std::hypot(soup.positions[v].x - p.x, soup.positions[v].y - p.y) <= params.partial_margin) {
-                  partial[b] = 1;
-                  break;
-                }
-            }
-        }
-      }
+    if (fseg[f] >= 0) fseg[f] = groups.find(fseg[f]);
+}
+
+/// Walls within vertical_wall_deg of vertical become exactly vertical, through the area
+/// centroid of their faces (a wall foot rounded by the remesher tilts the fitted plane).
+void straighten_walls(const TriangleSoup& soup, const std::vector<int32_t>& fseg, const LodParams& params,
+                      std::vector<Plane>& planes) {
+  const std::size_t nf = soup.num_faces();
+  const std::size_t np = planes.size();
+  std::vector<Vec3> csum(np, Vec3{0, 0, 0});
+  std::vector<double> area(np, 0.0);
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (fseg[f] < 0) continue;
+    const Vec3 a = soup.corner(f, 0), b2 = soup.corner(f, 1), c = soup.corner(f, 2);
+    const double ar = triangle_area(a, b2, c);
+    csum[fseg[f]] += ar * (a + b2 + c) / 3.0;
+    area[fseg[f]] += ar;
   }
-  // Roof-driven inputs: per building its horizontal box, the raster of its faces (neighbours
-  // whose box overlaps take the pixels where they are higher) and its footprint, made lazily
-  // (an earlier building's footprint is cut out of a later one's: no model overlaps another).
-  std::vector<std::array<double, 4>> bbox(std::size_t(std::max(nb, 0)), {INFINITY, INFINITY, -INFINITY, -INFINITY});
-  for (int b = 0; b < nb; ++b)
-    for (uint32_t f : faces[b])
-      for (int k = 0; k < 3; ++k) {
+  const double sin_max = std::sin(params.vertical_wall_deg * M_PI / 180.0);
+  for (std::size_t r = 0; r < np; ++r) {
+    if (planes[r].type != PlaneType::wall || !(area[r] > 0)) continue;
+    const Vec3 n = normalized(planes[r].n);
+    const Vec3 h{n.x, n.y, 0.0};
+    if (std::abs(n.z) >= sin_max || !(norm(h) > 0)) continue;
+    planes[r].n = normalized(h);
+    planes[r].d = -dot(planes[r].n, csum[r] / area[r]);
+  }
+}
+
+/// The vertices of the mesh's outer boundary: the boundary loop with the largest horizontal extent.
+std::vector<uint32_t> outer_boundary_loop(const TriangleSoup& soup) {
+  const std::size_t nf = soup.num_faces();
+  std::unordered_map<uint64_t, uint32_t> all;
+  all.reserve(3 * nf);
+  for (std::size_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) all.emplace(edge_key(soup.triangles[f][k], soup.triangles[f][(k + 1) % 3]), 0);
+  std::unordered_map<uint32_t, uint32_t> bnext;
+  for (std::size_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t u = soup.triangles[f][k], v = soup.triangles[f][(k + 1) % 3];
+      if (!all.count(edge_key(v, u))) bnext[u] = v;
+    }
+  std::vector<uint32_t> best_loop;
+  double best_extent = -1;
+  std::unordered_map<uint32_t, char> seen;
+  for (const auto& [s0, unused] : bnext) {
+    if (seen.count(s0)) continue;
+    std::vector<uint32_t> loop;
+    uint32_t v = s0;
+    Box3 box;
+    for (std::size_t guard = 0; guard <= bnext.size() && !seen.count(v); ++guard) {
+      seen[v] = 1;
+      loop.push_back(v);
+      box.extend(soup.positions[v]);
+      auto it = bnext.find(v);
+      if (it == bnext.end()) break;
+      v = it->second;
+    }
+    const double ext = box.empty() ? 0 : box.extent().x * box.extent().y;
+    if (ext > best_extent) { best_extent = ext; best_loop.swap(loop); }
+  }
+  return best_loop;
+}
+
+/// Per building, 1 when it is cut by the edge of the capture: a face within partial_margin of a
+/// vertex of the mesh's outer boundary.
+std::vector<char> partial_buildings(const TriangleSoup& soup, const std::vector<int32_t>& fbuild, int nb,
+                                    const LodParams& params) {
+  const std::size_t nf = soup.num_faces();
+  std::vector<char> partial(std::size_t(std::max(nb, 0)), 0);
+  const std::vector<uint32_t> best_loop = outer_boundary_loop(soup);
+  const double cell = std::max(params.partial_margin, 1e-3);
+  std::unordered_map<uint64_t, std::vector<uint32_t>> hash;
+  const auto key = [&](long long i, long long j) { return (uint64_t(uint32_t(i)) << 32) | uint32_t(j); };
+  for (uint32_t v : best_loop)
+    hash[key(std::llround(std::floor(soup.positions[v].x / cell)), std::llround(std::floor(soup.positions[v].y / cell)))].push_back(v);
+  if (!hash.empty())
+    for (std::size_t f = 0; f < nf && params.partial_margin > 0; ++f) {
+      const int b = fbuild[f];
+      if (b < 0 || partial[b]) continue;
+      for (int k = 0; k < 3 && !partial[b]; ++k) {
         const Vec3 p = soup.corner(f, k);
-        auto& x = bbox[b];
-        x[0] = std::min(x[0], p.x); x[1] = std::min(x[1], p.y);
-        x[2] = std::max(x[2], p.x); x[3] = std::max(x[3], p.y);
+        const long long ci = std::llround(std::floor(p.x / cell)), cj = std::llround(std::floor(p.y / cell));
+        for (long long di = -1; di <= 1 && !partial[b]; ++di)
+          for (long long dj = -1; dj <= 1 && !partial[b]; ++dj) {
+            auto it = hash.find(key(ci + di, cj + dj));
+            if (it == hash.end()) continue;
+            for (uint32_t v : it->second)
+              if (std::hypot(soup.positions[v].x - p.x, soup.positions[v].y - p.y) <= params.partial_margin) {
+                partial[b] = 1;
+                break;
+              }
+          }
       }
-  const auto overlaps = [&](int a, int c) {
-    const double t = 2 * params.footprint_cell;
-    return bbox[a][0] <= bbox[c][2] + t && bbox[c][0] <= bbox[a][2] + t && bbox[a][1] <= bbox[c][3] + t &&
-           bbox[c][1] <= bbox[a][3] + t;
-  };
-  std::vector<lod_detail::BuildingRaster> rasters(std::size_t(std::max(nb, 0)));
-  std::vector<lod_detail::Ring2> footprints(std::size_t(std::max(nb, 0)));
-  std::vector<double> thetas(std::size_t(std::max(nb, 0)), 0.0);
-  std::vector<char> have_fp(std::size_t(std::max(nb, 0)), 0);
-  const auto footprint_of = [&](int b) -> const lod_detail::Ring2& {
-    if (have_fp[b]) return footprints[b];
-    have_fp[b] = 1;
+    }
+  return partial;
+}
+
+/// What the per-building steps read: the mesh, the segmentation, the merged planes, the face
+/// assignment, the faces of each building and the directed-edge map.
+struct LodContext {
+  const TriangleSoup& soup;
+  const Segmentation& seg;
+  const LodParams& params;
+  const std::vector<Plane>& planes;
+  const std::vector<int32_t>& fbuild;
+  const std::vector<int32_t>& fseg;
+  const std::vector<std::vector<uint32_t>>& faces;
+  const EdgeMap& dmap;
+  int nb;
+  bool valid_seg(int s) const { return s >= 0 && std::size_t(s) < seg.planes.size(); }
+};
+
+/// Roof-driven inputs: per building its horizontal box, the raster of its faces (neighbours
+/// whose box overlaps take the pixels where they are higher) and its footprint, made lazily
+/// (an earlier building's footprint is cut out of a later one's: no model overlaps another).
+class FootprintCache {
+ public:
+  explicit FootprintCache(const LodContext& cx)
+      : cx_(cx), bbox_(std::size_t(std::max(cx.nb, 0)), {INFINITY, INFINITY, -INFINITY, -INFINITY}),
+        rasters_(std::size_t(std::max(cx.nb, 0))), footprints_(std::size_t(std::max(cx.nb, 0))),
+        thetas_(std::size_t(std::max(cx.nb, 0)), 0.0), have_fp_(std::size_t(std::max(cx.nb, 0)), 0) {
+    for (int b = 0; b < cx.nb; ++b)
+      for (uint32_t f : cx.faces[b])
+        for (int k = 0; k < 3; ++k) {
+          const Vec3 p = cx.soup.corner(f, k);
+          auto& x = bbox_[b];
+          x[0] = std::min(x[0], p.x); x[1] = std::min(x[1], p.y);
+          x[2] = std::max(x[2], p.x); x[3] = std::max(x[3], p.y);
+        }
+  }
+  /// Whether the boxes of buildings a and c overlap (within two footprint cells).
+  bool overlaps(int a, int c) const {
+    const double t = 2 * cx_.params.footprint_cell;
+    return bbox_[a][0] <= bbox_[c][2] + t && bbox_[c][0] <= bbox_[a][2] + t && bbox_[a][1] <= bbox_[c][3] + t &&
+           bbox_[c][1] <= bbox_[a][3] + t;
+  }
+  /// The footprint of building b (made with its raster and dominant angle on first use).
+  const lod_detail::Ring2& footprint_of(int b) {
+    if (have_fp_[b]) return footprints_[b];
+    have_fp_[b] = 1;
+    const auto& soup = cx_.soup;
+    const auto& faces = cx_.faces;
     std::vector<uint32_t> others;
-    for (int c = 0; c < nb; ++c)
+    for (int c = 0; c < cx_.nb; ++c)
       if (c != b && overlaps(b, c)) others.insert(others.end(), faces[c].begin(), faces[c].end());
-    rasters[b] = lod_detail::building_raster(soup, faces[b], others, params.footprint_cell);
+    rasters_[b] = lod_detail::building_raster(soup, faces[b], others, cx_.params.footprint_cell);
     std::map<int, double> wall_area;
     for (uint32_t f : faces[b])
-      if (valid_seg(fseg[f]) && planes[fseg[f]].type == PlaneType::wall)
-        wall_area[fseg[f]] += triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
+      if (cx_.valid_seg(cx_.fseg[f]) && cx_.planes[cx_.fseg[f]].type == PlaneType::wall)
+        wall_area[cx_.fseg[f]] += triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
     std::vector<double> ang, w;
     for (auto [s, a] : wall_area) {
-      const Vec3 n = planes[s].n;
+      const Vec3 n = cx_.planes[s].n;
       ang.push_back(std::atan2(n.x, -n.y));  // the wall's horizontal direction
       w.push_back(a);
     }
-    footprints[b] = lod_detail::building_footprint(rasters[b], ang, w, params, &thetas[b]);
-    return footprints[b];
-  };
-  std::vector<BuildingModel> out;
-  for (int b = 0; b < nb; ++b) {
-    BuildingModel m;
-    m.id = b;
-    double ground_z = NAN;
-    std::string reason;
-    if (params.stitch) {
-      try {
-        if (faces[b].empty()) throw std::runtime_error("no faces");
-        reason = stitch_building(soup, seg, planes, fbuild, fseg, b, faces[b], dmap, params, m, &ground_z);
-        if (reason.empty()) reason = validate_model(m, params);
-      } catch (const std::exception& e) {
-        reason = std::string("stitching failed: ") + e.what();
-      }
-    } else {
-      reason = "stitching off";
-    }
-    if (!reason.empty() && params.roof_driven && !faces[b].empty()) {
-      BuildingModel rd;
-      rd.id = b;
-      std::string rerr;
-      try {
-        if (!std::isfinite(ground_z)) {
-          double median = NAN;
-          ground_seam(soup, seg, planes, fbuild, fseg, b, faces[b], dmap, params, &ground_z, &median);
-        }
-        lod_detail::Ring2 fp = footprint_of(b);
-        const auto& R = rasters[b];
-        if (!std::isfinite(ground_z)) {
-          // No seam against the ground: a low quantile of the bare earth under the footprint.
-          std::vector<double> zs;
-          if (!seg.bare_earth.empty())
-            for (const auto& q : fp) zs.push_back(seg.bare_earth.height(q.x, q.y));
-          if (!zs.empty()) {
-            std::sort(zs.begin(), zs.end());
-            ground_z = zs[std::size_t(std::lround(params.ground_quantile * double(zs.size() - 1)))];
-          } else {
-            ground_z = R.zmin;
-          }
-        }
-        std::vector<lod_detail::Ring2> earlier;
-        for (int c = 0; c < b; ++c)
-          if (overlaps(b, c)) {
-            const auto& o = footprint_of(c);
-            if (o.size() >= 3) earlier.push_back(o);
-          }
-        if (!earlier.empty() && fp.size() >= 3) fp = lod_detail::subtract_rings(fp, earlier);
-        if (fp.size() < 3) {
-          rerr = "no footprint";
-        } else {
-          rerr = lod_detail::roof_driven_model(soup, faces[b], fseg, planes, R, fp, thetas[b], ground_z, params, rd);
-          if (rerr.empty()) rerr = validate_model(rd, params);
-        }
-      } catch (const std::exception& e) {
-        rerr = e.what();
-      }
-      if (rerr.empty()) {
-        rd.status = ModelStatus::ok;
-        rd.method = ModelMethod::roof_driven;
-        rd.reason = "stitching: " + reason;
-        m = std::move(rd);
-        reason.clear();
-      } else {
-        reason += "; roof-driven: " + rerr;
-      }
-    }
-    if (!reason.empty()) {
-      BuildingModel fb;
-      fb.id = b;
-      fb.status = ModelStatus::failed;
-      fb.reason = reason;
-      if (params.fallback && !faces[b].empty()) {
-        try {
-          std::vector<Vec3> pts;
-          double zmin = INFINITY, zmax = -INFINITY, roof_z = 0, roof_a = 0;
-          for (uint32_t f : faces[b]) {
-            for (int k = 0; k < 3; ++k) {
-              const Vec3 p = soup.corner(f, k);
-              pts.push_back(p);
-              zmin = std::min(zmin, p.z);
-              zmax = std::max(zmax, p.z);
-            }
-            const int s = fseg[f];
-            if (valid_seg(s) && planes[s].type == PlaneType::roof) {
-              const double a = triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
-              roof_z += a * (soup.corner(f, 0).z + soup.corner(f, 1).z + soup.corner(f, 2).z) / 3.0;
-              roof_a += a;
-            }
-          }
-          const double z0 = std::isfinite(ground_z) ? ground_z : zmin;
-          double z1 = roof_a > 0 ? roof_z / roof_a : zmax;
-          if (!(z1 > z0 + 0.1)) z1 = zmax;
-          BuildingModel prism = footprint_prism(pts, z0, z1, params.footprint_simplify);
-          const std::string perr = validate_model(prism, params);
-          if (perr.empty()) {
-            fb = std::move(prism);
-            fb.id = b;
-            fb.status = ModelStatus::fallback;
-            fb.reason = reason;
-          } else {
-            fb.reason = reason + "; footprint prism: " + perr;
-          }
-        } catch (const std::exception& e) {
-          fb.reason = reason + "; footprint prism: " + e.what();
-        }
-      }
-      m = std::move(fb);
-    }
-    if (partial[b]) {
-      if (m.status == ModelStatus::ok) m.status = ModelStatus::partial;
-      m.reason = m.reason.empty() ? "cut by the edge of the capture" : m.reason + "; cut by the edge of the capture";
-    }
-    out.push_back(std::move(m));
+    footprints_[b] = lod_detail::building_footprint(rasters_[b], ang, w, cx_.params, &thetas_[b]);
+    return footprints_[b];
   }
+  const lod_detail::BuildingRaster& raster(int b) const { return rasters_[b]; }
+  double theta(int b) const { return thetas_[b]; }
+
+ private:
+  const LodContext& cx_;
+  std::vector<std::array<double, 4>> bbox_;
+  std::vector<lod_detail::BuildingRaster> rasters_;
+  std::vector<lod_detail::Ring2> footprints_;
+  std::vector<double> thetas_;
+  std::vector<char> have_fp_;
+};
+
+/// The roof-driven model of building b into `rd`; fills in ground_z when it is not finite yet
+/// (ground seam, else a low quantile of the bare earth under the footprint). Returns an error
+/// text, empty on success.
+std::string roof_driven_attempt(const LodContext& cx, FootprintCache& fpc, int b, double& ground_z,
+                                BuildingModel& rd) {
+  const auto& params = cx.params;
+  const auto& seg = cx.seg;
+  std::string rerr;
+  try {
+    if (!std::isfinite(ground_z)) {
+      double median = NAN;
+      ground_seam(cx.soup, seg, cx.planes, cx.fbuild, cx.fseg, b, cx.faces[b], cx.dmap, params, &ground_z, &median);
+    }
+    lod_detail::Ring2 fp = fpc.footprint_of(b);
+    const auto& R = fpc.raster(b);
+    if (!std::isfinite(ground_z)) {
+      // No seam against the ground: a low quantile of the bare earth under the footprint.
+      std::vector<double> zs;
+      if (!seg.bare_earth.empty())
+        for (const auto& q : fp) zs.push_back(seg.bare_earth.height(q.x, q.y));
+      if (!zs.empty()) {
+        std::sort(zs.begin(), zs.end());
+        ground_z = zs[std::size_t(std::lround(params.ground_quantile * double(zs.size() - 1)))];
+      } else {
+        ground_z = R.zmin;
+      }
+    }
+    std::vector<lod_detail::Ring2> earlier;
+    for (int c = 0; c < b; ++c)
+      if (fpc.overlaps(b, c)) {
+        const auto& o = fpc.footprint_of(c);
+        if (o.size() >= 3) earlier.push_back(o);
+      }
+    if (!earlier.empty() && fp.size() >= 3) fp = lod_detail::subtract_rings(fp, earlier);
+    if (fp.size() < 3) {
+      rerr = "no footprint";
+    } else {
+      rerr = lod_detail::roof_driven_model(cx.soup, cx.faces[b], cx.fseg, cx.planes, R, fp, fpc.theta(b), ground_z,
+                                           params, rd);
+      if (rerr.empty()) rerr = validate_model(rd, params);
+    }
+  } catch (const std::exception& e) {
+    rerr = e.what();
+  }
+  return rerr;
+}
+
+/// The last resort for building b, which failed for `reason`: a footprint prism from ground_z
+/// (or the lowest face) to the mean roof height (status fallback), or status failed.
+BuildingModel fallback_model(const LodContext& cx, int b, double ground_z, const std::string& reason) {
+  const auto& soup = cx.soup;
+  const auto& params = cx.params;
+  BuildingModel fb;
+  fb.id = b;
+  fb.status = ModelStatus::failed;
+  fb.reason = reason;
+  if (params.fallback && !cx.faces[b].empty()) {
+    try {
+      std::vector<Vec3> pts;
+      double zmin = INFINITY, zmax = -INFINITY, roof_z = 0, roof_a = 0;
+      for (uint32_t f : cx.faces[b]) {
+        for (int k = 0; k < 3; ++k) {
+          const Vec3 p = soup.corner(f, k);
+          pts.push_back(p);
+          zmin = std::min(zmin, p.z);
+          zmax = std::max(zmax, p.z);
+        }
+        const int s = cx.fseg[f];
+        if (cx.valid_seg(s) && cx.planes[s].type == PlaneType::roof) {
+          const double a = triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));
+          roof_z += a * (soup.corner(f, 0).z + soup.corner(f, 1).z + soup.corner(f, 2).z) / 3.0;
+          roof_a += a;
+        }
+      }
+      const double z0 = std::isfinite(ground_z) ? ground_z : zmin;
+      double z1 = roof_a > 0 ? roof_z / roof_a : zmax;
+      if (!(z1 > z0 + 0.1)) z1 = zmax;
+      BuildingModel prism = footprint_prism(pts, z0, z1, params.footprint_simplify);
+      const std::string perr = validate_model(prism, params);
+      if (perr.empty()) {
+        fb = std::move(prism);
+        fb.id = b;
+        fb.status = ModelStatus::fallback;
+        fb.reason = reason;
+      } else {
+        fb.reason = reason + "; footprint prism: " + perr;
+      }
+    } catch (const std::exception& e) {
+      fb.reason = reason + "; footprint prism: " + e.what();
+    }
+  }
+  return fb;
+}
+
+/// The model of building b: stitched, else roof-driven, else the fallback; marked partial when
+/// the building is cut by the edge of the capture.
+BuildingModel model_building(const LodContext& cx, FootprintCache& fpc, int b, bool partial) {
+  const auto& params = cx.params;
+  const auto& faces = cx.faces;
+  BuildingModel m;
+  m.id = b;
+  double ground_z = NAN;
+  std::string reason;
+  if (params.stitch) {
+    try {
+      if (faces[b].empty()) throw std::runtime_error("no faces");
+      reason = stitch_building(cx.soup, cx.seg, cx.planes, cx.fbuild, cx.fseg, b, faces[b], cx.dmap, params, m,
+                               &ground_z);
+      if (reason.empty()) reason = validate_model(m, params);
+    } catch (const std::exception& e) {
+      reason = std::string("stitching failed: ") + e.what();
+    }
+  } else {
+    reason = "stitching off";
+  }
+  if (!reason.empty() && params.roof_driven && !faces[b].empty()) {
+    BuildingModel rd;
+    rd.id = b;
+    const std::string rerr = roof_driven_attempt(cx, fpc, b, ground_z, rd);
+    if (rerr.empty()) {
+      rd.status = ModelStatus::ok;
+      rd.method = ModelMethod::roof_driven;
+      rd.reason = "stitching: " + reason;
+      m = std::move(rd);
+      reason.clear();
+    } else {
+      reason += "; roof-driven: " + rerr;
+    }
+  }
+  if (!reason.empty()) m = fallback_model(cx, b, ground_z, reason);
+  if (partial) {
+    if (m.status == ModelStatus::ok) m.status = ModelStatus::partial;
+    m.reason = m.reason.empty() ? "cut by the edge of the capture" : m.reason + "; cut by the edge of the capture";
+  }
+  return m;
+}
+
+}  // namespace
+
+std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmentation& seg,
+                                        const LodParams& params) {
+  check_lod_params(params);
+  const std::size_t nf = soup.num_faces();
+  if (seg.label.size() != nf || seg.segment.size() != nf || seg.building.size() != nf)
+    throw UsageError("lod: the segmentation has " + std::to_string(seg.label.size()) + " labels for " +
+                     std::to_string(nf) + " faces");
+  int nb = int(seg.buildings);
+  for (std::size_t f = 0; f < nf; ++f) nb = std::max(nb, seg.building[f] + 1);
+  const EdgeMap dmap = building_edges(soup, seg);
+  std::vector<int32_t> fbuild, fseg;
+  assign_faces(soup, seg, dmap, params, fbuild, fseg);
+  std::vector<Plane> planes = seg.planes;
+  if (params.coplanar_angle_deg > 0) merge_coplanar_segments(soup, seg, dmap, params, fbuild, fseg, planes);
+  if (params.vertical_wall_deg > 0) straighten_walls(soup, fseg, params, planes);
+  std::vector<std::vector<uint32_t>> faces(std::size_t(std::max(nb, 0)));
+  for (std::size_t f = 0; f < nf; ++f)
+    if (fbuild[f] >= 0) faces[fbuild[f]].push_back(uint32_t(f));
+  const std::vector<char> partial = partial_buildings(soup, fbuild, nb, params);
+  const LodContext cx{soup, seg, params, planes, fbuild, fseg, faces, dmap, nb};
+  FootprintCache fpc(cx);
+  std::vector<BuildingModel> out;
+  for (int b = 0; b < nb; ++b) out.push_back(model_building(cx, fpc, b, partial[b] != 0));
   return out;
 }
 

@@ -241,29 +241,20 @@ std::string ground_seam(const TriangleSoup& soup, const Segmentation& seg, const
   return {};
 }
 
-/// The stitched model of one building. Returns an empty reason on success.
-std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, const std::vector<Plane>& planes,
-                            const std::vector<int32_t>& fbuild,
-                            const std::vector<int32_t>& fseg, int b, const std::vector<uint32_t>& faces,
-                            const std::unordered_map<uint64_t, uint32_t>& dmap, const LodParams& prm,
-                            BuildingModel& m, double* ground_z) {
+/// Boundary edges of building b per segment (label = neighbour region) and of its outline
+/// (label = own segment). Mesh boundary edges (holes, cracks along creases) are gaps: near the
+/// ground (below seam_median + ground_gap_height) they count as ground seam, elsewhere they
+/// carry no neighbour and drop out of the runs.
+void boundary_edges(const TriangleSoup& soup, const std::vector<Plane>& planes, const std::vector<int32_t>& fbuild,
+                    const std::vector<int32_t>& fseg, int b, const std::vector<uint32_t>& faces,
+                    const std::unordered_map<uint64_t, uint32_t>& dmap, const LodParams& prm, double seam_median,
+                    std::map<int, std::vector<DEdge>>& seg_edges, std::vector<DEdge>& outline) {
   const auto region = [&](uint32_t f) -> int {
     if (fbuild[f] != b) return kGround;
     const int s = fseg[f];
     return (s >= 0 && std::size_t(s) < planes.size()) ? s : kGround;
   };
   const auto& pos = soup.positions;
-  double seam_median = NAN;
-  {
-    std::string err = ground_seam(soup, seg, planes, fbuild, fseg, b, faces, dmap, prm, ground_z, &seam_median);
-    if (!err.empty()) return err;
-  }
-
-  // Boundary edges per segment (label = neighbour region) and of the outline (label = own
-  // segment). Mesh boundary edges (holes, cracks along creases) are gaps: near the ground they
-  // count as ground seam, elsewhere they carry no neighbour and drop out of the runs.
-  std::map<int, std::vector<DEdge>> seg_edges;
-  std::vector<DEdge> outline;
   for (uint32_t f : faces) {
     const int r = region(f);
     if (r == kGround) continue;
@@ -284,102 +275,113 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
       else if (nr == kNone) outline.push_back({u, v, kNone, gap});
     }
   }
-  if (seg_edges.empty()) return "no planar segments";
-  if (outline.empty()) return "no outline against the ground";
+}
 
-  // Corners keyed by their (sorted) region triple.
-  std::map<std::array<int, 3>, int> corner_id;
-  std::vector<std::array<int, 3>> corner_key;
-  std::vector<Vec3> corner_sum;
-  std::vector<int> corner_count;
-  const auto corner = [&](int a, int b2, int c, const Vec3& p) {
+/// Corners keyed by their (sorted) region triple, with the sum and count of their mesh positions.
+struct CornerTable {
+  std::map<std::array<int, 3>, int> id;
+  std::vector<std::array<int, 3>> key;
+  std::vector<Vec3> sum;
+  std::vector<int> count;
+  /// The id of the corner of regions a, b2, c (made on first use); adds p to its mesh position.
+  int corner(int a, int b2, int c, const Vec3& p) {
     std::array<int, 3> k{a, b2, c};
     std::sort(k.begin(), k.end());
-    auto [it, inserted] = corner_id.emplace(k, int(corner_key.size()));
+    auto [it, inserted] = id.emplace(k, int(key.size()));
     if (inserted) {
-      corner_key.push_back(k);
-      corner_sum.push_back(p);
-      corner_count.push_back(1);
+      key.push_back(k);
+      sum.push_back(p);
+      count.push_back(1);
     } else {
-      corner_sum[it->second] += p;
-      ++corner_count[it->second];
+      sum[it->second] += p;
+      ++count[it->second];
     }
     return it->second;
-  };
+  }
+};
 
-  std::vector<std::vector<int>> polys;
-  std::vector<int> poly_region;
-  // The outer boundary of a region: the cycle with the largest area about `axis` (inner cycles
-  // are holes or islands; an island segment has fewer than 3 runs and drops out, a real hole
-  // leaves the model open and fails validation).
-  const auto outer_runs = [&](const std::vector<DEdge>& edges, const char* what, int id, const Vec3& axis,
-                              std::vector<Run>* runs) -> std::string {
-    bool open = false;
-    auto cycles = chain_cycles(edges, &open);
-    std::size_t best = cycles.size();
-    double best_area = 0;
-    for (std::size_t i = 0; i < cycles.size(); ++i) {
-      std::vector<Vec3> poly;
-      const Vec3 o = pos[edges[cycles[i][0]].u];
-      for (std::size_t e : cycles[i]) poly.push_back(pos[edges[e].u] - o);
-      const double area = 0.5 * dot(polygon_normal(poly), axis);
-      if (area > best_area) {
-        best_area = area;
-        best = i;
-      }
+/// The outer boundary of a region: the cycle with the largest area about `axis` (inner cycles
+/// are holes or islands; an island segment has fewer than 3 runs and drops out, a real hole
+/// leaves the model open and fails validation), reduced to runs. Returns an error text.
+std::string outer_runs(const std::vector<DEdge>& edges, const char* what, int id, const Vec3& axis,
+                       const std::vector<Vec3>& pos, double min_run_length, std::vector<Run>* runs) {
+  bool open = false;
+  auto cycles = chain_cycles(edges, &open);
+  std::size_t best = cycles.size();
+  double best_area = 0;
+  for (std::size_t i = 0; i < cycles.size(); ++i) {
+    std::vector<Vec3> poly;
+    const Vec3 o = pos[edges[cycles[i][0]].u];
+    for (std::size_t e : cycles[i]) poly.push_back(pos[edges[e].u] - o);
+    const double area = 0.5 * dot(polygon_normal(poly), axis);
+    if (area > best_area) {
+      best_area = area;
+      best = i;
     }
-    if (best == cycles.size())
-      return std::string(what) + " " + std::to_string(id) + " has no closed outer boundary";
-    *runs = reduce_runs(edges, cycles[best], pos, prm.min_run_length);
-    return {};
-  };
+  }
+  if (best == cycles.size())
+    return std::string(what) + " " + std::to_string(id) + " has no closed outer boundary";
+  *runs = reduce_runs(edges, cycles[best], pos, min_run_length);
+  return {};
+}
 
+/// One corner polygon per segment with at least 3 runs and the footprint polygon (reversed,
+/// region kGround) of building b, with the region of each polygon. Returns an error text.
+std::string region_polygons(const std::map<int, std::vector<DEdge>>& seg_edges, const std::vector<DEdge>& outline,
+                            const std::vector<Plane>& planes, int b, const std::vector<Vec3>& pos,
+                            const LodParams& prm, CornerTable& corners, std::vector<std::vector<int>>& polys,
+                            std::vector<int>& poly_region) {
   for (const auto& [s, edges] : seg_edges) {
     std::vector<Run> runs;
-    std::string err = outer_runs(edges, "segment", s, normalized(planes[s].n), &runs);
+    std::string err = outer_runs(edges, "segment", s, normalized(planes[s].n), pos, prm.min_run_length, &runs);
     if (!err.empty()) return err;
     if (runs.size() < 3) continue;  // a sliver: its neighbours' short runs were dropped too
     std::vector<int> poly;
     for (std::size_t i = 0; i < runs.size(); ++i) {
       const Run& prev = runs[(i + runs.size() - 1) % runs.size()];
-      poly.push_back(corner(s, prev.label, runs[i].label, runs[i].start));
+      poly.push_back(corners.corner(s, prev.label, runs[i].label, runs[i].start));
     }
     polys.push_back(std::move(poly));
     poly_region.push_back(s);
   }
-  {
-    std::vector<Run> runs;
-    std::string err = outer_runs(outline, "outline of building", b, Vec3{0, 0, 1}, &runs);
-    if (!err.empty()) return err;
-    if (runs.size() < 3) return "outline has fewer than 3 wall runs";
-    std::vector<int> poly;
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      const Run& prev = runs[(i + runs.size() - 1) % runs.size()];
-      poly.push_back(corner(kGround, prev.label, runs[i].label, runs[i].start));
-    }
-    std::reverse(poly.begin(), poly.end());
-    polys.push_back(std::move(poly));
-    poly_region.push_back(kGround);
+  std::vector<Run> runs;
+  std::string err = outer_runs(outline, "outline of building", b, Vec3{0, 0, 1}, pos, prm.min_run_length, &runs);
+  if (!err.empty()) return err;
+  if (runs.size() < 3) return "outline has fewer than 3 wall runs";
+  std::vector<int> poly;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const Run& prev = runs[(i + runs.size() - 1) % runs.size()];
+    poly.push_back(corners.corner(kGround, prev.label, runs[i].label, runs[i].start));
   }
+  std::reverse(poly.begin(), poly.end());
+  polys.push_back(std::move(poly));
+  poly_region.push_back(kGround);
+  return {};
+}
 
-  const auto plane_of = [&](int r) -> PlaneEq {
-    if (r == kGround) return {{0, 0, 1}, -*ground_z};
-    return {normalized(planes[r].n), planes[r].d / std::max(norm(planes[r].n), 1e-300)};
-  };
-  // Solve each corner, merge close ones, solve merged ones from all their planes.
-  const std::size_t nc = corner_key.size();
+/// The plane of region r as a unit-normal equation (the ground: z = ground_z).
+PlaneEq region_plane(const std::vector<Plane>& planes, double ground_z, int r) {
+  if (r == kGround) return {{0, 0, 1}, -ground_z};
+  return {normalized(planes[r].n), planes[r].d / std::max(norm(planes[r].n), 1e-300)};
+}
+
+/// Solves each corner from its planes, merges corners closer than corner_merge_distance (into
+/// `uf`) and solves each merged corner from all its planes into final_pos (at the root's index).
+/// Returns an error text when a corner moves more than max_corner_shift from the mesh.
+std::string place_corners(const CornerTable& corners, const std::vector<Plane>& planes, double ground_z,
+                          const LodParams& prm, UnionFind<int>& uf, std::vector<Vec3>& final_pos) {
+  const std::size_t nc = corners.key.size();
   std::vector<Vec3> mesh_pos(nc), solved(nc);
   for (std::size_t c = 0; c < nc; ++c) {
-    mesh_pos[c] = corner_sum[c] / double(corner_count[c]);
+    mesh_pos[c] = corners.sum[c] / double(corners.count[c]);
     std::vector<PlaneEq> pl;
-    for (int r : corner_key[c]) pl.push_back(plane_of(r));
+    for (int r : corners.key[c]) pl.push_back(region_plane(planes, ground_z, r));
     solved[c] = solve_corner(pl, mesh_pos[c], prm.corner_regularization);
   }
-  UnionFind<int> uf(nc);
   for (std::size_t i = 0; i < nc; ++i)
     for (std::size_t j = i + 1; j < nc; ++j)
       if (norm(solved[i] - solved[j]) < prm.corner_merge_distance) uf.unite(int(i), int(j));
-  std::vector<Vec3> final_pos(nc);
+  final_pos.assign(nc, Vec3{});
   for (std::size_t c = 0; c < nc; ++c) {
     if (uf.find(int(c)) != int(c)) continue;
     std::vector<int> regions;
@@ -387,7 +389,7 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
     int count = 0;
     for (std::size_t o = 0; o < nc; ++o)
       if (uf.find(int(o)) == int(c)) {
-        regions.insert(regions.end(), corner_key[o].begin(), corner_key[o].end());
+        regions.insert(regions.end(), corners.key[o].begin(), corners.key[o].end());
         p0 += mesh_pos[o];
         ++count;
       }
@@ -395,7 +397,7 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
     regions.erase(std::unique(regions.begin(), regions.end()), regions.end());
     p0 = p0 / double(count);
     std::vector<PlaneEq> pl;
-    for (int r : regions) pl.push_back(plane_of(r));
+    for (int r : regions) pl.push_back(region_plane(planes, ground_z, r));
     final_pos[c] = count == 1 ? solved[c] : solve_corner(pl, p0, prm.corner_regularization);
     if (!is_finite(final_pos[c]) || norm(final_pos[c] - p0) > prm.max_corner_shift) {
       std::ostringstream os;
@@ -405,8 +407,14 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
       return os.str();
     }
   }
-  std::vector<std::vector<int>> merged;
-  std::vector<std::string> types;
+  return {};
+}
+
+/// The polygons over merged corners (repeated corners collapsed; polygons of fewer than 3
+/// corners dropped) with their CityGML surface types. Returns an error text when the footprint collapses.
+std::string merged_polygons(const std::vector<std::vector<int>>& polys, const std::vector<int>& poly_region,
+                            const std::vector<Plane>& planes, UnionFind<int>& uf,
+                            std::vector<std::vector<int>>& merged, std::vector<std::string>& types) {
   for (std::size_t i = 0; i < polys.size(); ++i) {
     std::vector<int> p;
     for (int c : polys[i]) {
@@ -423,6 +431,40 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
     types.push_back(r == kGround ? "GroundSurface"
                                  : (planes[r].type == PlaneType::wall ? "WallSurface" : "RoofSurface"));
   }
+  return {};
+}
+
+/// The stitched model of one building. Returns an empty reason on success.
+std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, const std::vector<Plane>& planes,
+                            const std::vector<int32_t>& fbuild,
+                            const std::vector<int32_t>& fseg, int b, const std::vector<uint32_t>& faces,
+                            const std::unordered_map<uint64_t, uint32_t>& dmap, const LodParams& prm,
+                            BuildingModel& m, double* ground_z) {
+  double seam_median = NAN;
+  {
+    std::string err = ground_seam(soup, seg, planes, fbuild, fseg, b, faces, dmap, prm, ground_z, &seam_median);
+    if (!err.empty()) return err;
+  }
+  std::map<int, std::vector<DEdge>> seg_edges;
+  std::vector<DEdge> outline;
+  boundary_edges(soup, planes, fbuild, fseg, b, faces, dmap, prm, seam_median, seg_edges, outline);
+  if (seg_edges.empty()) return "no planar segments";
+  if (outline.empty()) return "no outline against the ground";
+
+  CornerTable corners;
+  std::vector<std::vector<int>> polys;
+  std::vector<int> poly_region;
+  std::string err = region_polygons(seg_edges, outline, planes, b, soup.positions, prm, corners, polys, poly_region);
+  if (!err.empty()) return err;
+
+  UnionFind<int> uf(corners.key.size());
+  std::vector<Vec3> final_pos;
+  err = place_corners(corners, planes, *ground_z, prm, uf, final_pos);
+  if (!err.empty()) return err;
+  std::vector<std::vector<int>> merged;
+  std::vector<std::string> types;
+  err = merged_polygons(polys, poly_region, planes, uf, merged, types);
+  if (!err.empty()) return err;
   m.status = ModelStatus::ok;
   m.method = ModelMethod::stitched;
   return assemble(m, final_pos, merged, types);

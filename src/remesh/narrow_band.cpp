@@ -86,23 +86,9 @@ Band openvdb_band(const CentredSoup& soup, double h, float limit, const RemeshPa
   return band;
 }
 
-}  // namespace
-
-McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshResult& res) {
-  McMesh out;
-  if (soup.tris.empty()) return out;
-  openvdb::initialize();
-  const double h = params.voxel_size;
-  const float gate = float(params.surface_gate * h);
-  const float sign_limit = float((params.surface_gate + 1.0) * h);
-
-  // 1. the band: voxels within (gate + 1) voxels of the soup, with exact unsigned distances.
-  auto t0 = Clock::now();
-  Band band = params.band == BandMethod::openvdb ? openvdb_band(soup, h, sign_limit, params, res)
-                                                 : make_band(soup, h, sign_limit);
-  if (params.band == BandMethod::exact) res.band_voxels = band.q.points.size();
-  const std::size_t np = band.q.points.size();
-  if (np == 0) return out;
+/// The origin of the vertex keys: one leaf below the band's lowest leaf. Throws UsageError when
+/// the band spans 2^20 voxels or more along an axis (the key has 20 bits per axis).
+openvdb::Coord key_base(const Band& band, double h) {
   openvdb::Coord bmin(INT32_MAX), bmax(INT32_MIN);
   for (const auto& o : band.leaf_origin) {
     bmin = openvdb::Coord::minComponent(bmin, openvdb::Coord(o[0], o[1], o[2]));
@@ -113,24 +99,21 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
   if (ext.x() >= int(kKeyMask) || ext.y() >= int(kKeyMask) || ext.z() >= int(kKeyMask))
     throw UsageError("remesh: the input spans more than 2^20 voxels along an axis at voxel size " +
                      std::to_string(h) + " m; use a larger --voxel or crop with --aoi");
-  res.seconds_band = since(t0);
+  return base;
+}
 
-  // 2. signs, one block per leaf; the signed field and the unsigned distances go into two
-  //    sparse grids of the same leaf topology.
-  t0 = Clock::now();
-  std::vector<float> value;
-  estimate_signs(soup, band.q, h, params, value);
-  res.signed_voxels = np;
+/// Puts the band's signed values (where finite) and unsigned distances into the two grids, one
+/// leaf per band block in both; returns the signed leaves with at least one active voxel.
+std::vector<const Leaf*> fill_grids(const Band& band, const std::vector<float>& value, openvdb::FloatGrid& sg,
+                                    openvdb::FloatGrid& udf) {
   const std::size_t nleaves = band.leaf_origin.size();
-  openvdb::FloatGrid::Ptr sg = openvdb::FloatGrid::create(0.f);
-  openvdb::FloatGrid::Ptr udf = openvdb::FloatGrid::create(0.f);
   std::vector<Leaf*> sleaves(nleaves), uleaves(nleaves);
   for (std::size_t l = 0; l < nleaves; ++l) {
     const auto& o = band.leaf_origin[l];
     sleaves[l] = new Leaf(openvdb::Coord(o[0], o[1], o[2]), 0.f, false);
     uleaves[l] = new Leaf(openvdb::Coord(o[0], o[1], o[2]), 0.f, false);
-    sg->tree().addLeaf(sleaves[l]);
-    udf->tree().addLeaf(uleaves[l]);
+    sg.tree().addLeaf(sleaves[l]);
+    udf.tree().addLeaf(uleaves[l]);
   }
   const auto& bb = band.q.block_begin;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nleaves, 16), [&](const auto& r) {
@@ -143,89 +126,98 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
   std::vector<const Leaf*> mleaves;
   for (Leaf* l : sleaves)
     if (l->onVoxelCount() > 0) mleaves.push_back(l);
-  band = Band();
-  value = std::vector<float>();
-  res.seconds_sign = since(t0);
+  return mleaves;
+}
 
-  // 3. marching cubes over the signed leaves.
-  t0 = Clock::now();
-  std::vector<CellOut> outs(mleaves.size());
-  const FloatTree& st = sg->tree();
-  const FloatTree& ut = udf->tree();
-  const Vec3 centre = soup.centre;
-  Progress mc_progress("remesh: marching cubes", mleaves.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mleaves.size(), 8), [&](const auto& r) {
-    openvdb::tree::ValueAccessor<const FloatTree> sacc(st), uacc(ut);
-    for (std::size_t l = r.begin(); l < r.end(); ++l) {
-      CellOut& co = outs[l];
-      for (auto it = mleaves[l]->cbeginValueOn(); it; ++it) {
-        const openvdb::Coord c0 = it.getCoord();
-        float v[8], u[8];
-        unsigned cc = 0;
-        bool ok = true;
-        for (int k = 0; k < 8 && ok; ++k) {
-          openvdb::Coord ck(c0.x() + (k & 1), c0.y() + ((k >> 1) & 1), c0.z() + ((k >> 2) & 1));
-          ok = k == 0 ? (v[0] = *it, true) : sacc.probeValue(ck, v[k]);
-          if (v[k] < 0) cc |= 1u << k;
-        }
-        if (!ok || cc == 0 || cc == 255) continue;
-        unsigned cb = 0;
-        for (int f = 0; f < 6; ++f) {
-          const int* fc = kMcFaceCorner[f];
-          bool n0 = v[fc[0]] < 0, n1 = v[fc[1]] < 0, n2 = v[fc[2]] < 0, n3 = v[fc[3]] < 0;
-          if (n0 == n2 && n1 == n3 && n0 != n1) {
-            double a = v[fc[0]], b = v[fc[1]], c = v[fc[2]], d = v[fc[3]];
-            double den = a + c - b - d;
-            double saddle = den != 0 ? (a * c - b * d) / den : 0.0;
-            if (saddle < 0) cb |= 1u << f;
-          }
-        }
-        for (int k = 0; k < 8; ++k) {
-          openvdb::Coord ck(c0.x() + (k & 1), c0.y() + ((k >> 1) & 1), c0.z() + ((k >> 2) & 1));
-          u[k] = uacc.getValue(ck);
-        }
-        const McCase& mc = mc_case(cc, cb);
-        const uint64_t cx = uint64_t(c0.x() - base.x()), cy = uint64_t(c0.y() - base.y()),
-                       cz = uint64_t(c0.z() - base.z());
-        const uint64_t ckey = ((cx << kKeyBits | cy) << kKeyBits | cz) << 3;
-        for (int li = 0; li < mc.nloops; ++li) {
-          const McLoop& L = mc.loop[li];
-          uint64_t keys[12];
-          Vec3 pos[12];
-          bool pass = true;
-          for (int j = 0; j < L.n; ++j) {
-            int e = L.edge[j];
-            int a = kMcEdgeCorner[e][0], b = kMcEdgeCorner[e][1], ax = kMcEdgeAxis[e];
-            float t = v[a] / (v[a] - v[b]);
-            t = std::min(0.999f, std::max(0.001f, t));
-            if (u[a] + t * (u[b] - u[a]) > gate) pass = false;
-            uint64_t ex = cx + (a & 1), ey = cy + ((a >> 1) & 1), ez = cz + ((a >> 2) & 1);
-            keys[j] = (((ex << kKeyBits | ey) << kKeyBits | ez) << 3) | uint64_t(ax);
-            double g[3] = {double(c0.x() + (a & 1)), double(c0.y() + ((a >> 1) & 1)),
-                           double(c0.z() + ((a >> 2) & 1))};
-            g[ax] += t;
-            pos[j] = Vec3(centre.x + g[0] * h, centre.y + g[1] * h, centre.z + g[2] * h);
-          }
-          int ntri = L.apex >= 0 ? L.n - 2 : L.n;
-          if (!pass) {
-            co.gated += ntri;
-            continue;
-          }
-          for (int j = 0; j < L.n; ++j) co.verts.push_back({keys[j], pos[j]});
-          if (L.apex >= 0) {
-            for (int j = 1; j + 1 < L.n; ++j)
-              co.tris.push_back({keys[L.apex], keys[(L.apex + j) % L.n], keys[(L.apex + j + 1) % L.n]});
-          } else {
-            Vec3 m{0, 0, 0};
-            for (int j = 0; j < L.n; ++j) m += pos[j];
-            uint64_t mk = ckey | uint64_t(4 + li);
-            co.verts.push_back({mk, m / double(L.n)});
-            for (int j = 0; j < L.n; ++j) co.tris.push_back({mk, keys[j], keys[(j + 1) % L.n]});
-          }
-        }
-      }
+using Accessor = openvdb::tree::ValueAccessor<const FloatTree>;
+
+/// What every marching-cubes cell needs besides the grids: the key origin, the soup centre, the
+/// voxel size and the surface gate in metres.
+struct McFrame {
+  openvdb::Coord base;
+  Vec3 centre;
+  double h;
+  float gate;
+};
+
+/// Marching cubes on the cell whose lowest corner is c0 (signed value v0): its loops become
+/// triangles and keyed vertices in `co`, or count as gated when the unsigned distance at one of
+/// their crossings exceeds the gate. Cells with a corner outside the signed grid are skipped.
+void mc_cell(const openvdb::Coord& c0, float v0, Accessor& sacc, Accessor& uacc, const McFrame& fr, CellOut& co) {
+  float v[8], u[8];
+  unsigned cc = 0;
+  bool ok = true;
+  for (int k = 0; k < 8 && ok; ++k) {
+    openvdb::Coord ck(c0.x() + (k & 1), c0.y() + ((k >> 1) & 1), c0.z() + ((k >> 2) & 1));
+    ok = k == 0 ? (v[0] = v0, true) : sacc.probeValue(ck, v[k]);
+    if (v[k] < 0) cc |= 1u << k;
+  }
+  if (!ok || cc == 0 || cc == 255) return;
+  unsigned cb = 0;
+  for (int f = 0; f < 6; ++f) {
+    const int* fc = kMcFaceCorner[f];
+    bool n0 = v[fc[0]] < 0, n1 = v[fc[1]] < 0, n2 = v[fc[2]] < 0, n3 = v[fc[3]] < 0;
+    if (n0 == n2 && n1 == n3 && n0 != n1) {
+      double a = v[fc[0]], b = v[fc[1]], c = v[fc[2]], d = v[fc[3]];
+      double den = a + c - b - d;
+      double saddle = den != 0 ? (a * c - b * d) / den : 0.0;
+      if (saddle < 0) cb |= 1u << f;
     }
-    // Vertices repeat in up to four cells, mostly of the same leaf: dedupe them per leaf.
+  }
+  for (int k = 0; k < 8; ++k) {
+    openvdb::Coord ck(c0.x() + (k & 1), c0.y() + ((k >> 1) & 1), c0.z() + ((k >> 2) & 1));
+    u[k] = uacc.getValue(ck);
+  }
+  const McCase& mc = mc_case(cc, cb);
+  const double h = fr.h;
+  const uint64_t cx = uint64_t(c0.x() - fr.base.x()), cy = uint64_t(c0.y() - fr.base.y()),
+                 cz = uint64_t(c0.z() - fr.base.z());
+  const uint64_t ckey = ((cx << kKeyBits | cy) << kKeyBits | cz) << 3;
+  for (int li = 0; li < mc.nloops; ++li) {
+    const McLoop& L = mc.loop[li];
+    uint64_t keys[12];
+    Vec3 pos[12];
+    bool pass = true;
+    for (int j = 0; j < L.n; ++j) {
+      int e = L.edge[j];
+      int a = kMcEdgeCorner[e][0], b = kMcEdgeCorner[e][1], ax = kMcEdgeAxis[e];
+      float t = v[a] / (v[a] - v[b]);
+      t = std::min(0.999f, std::max(0.001f, t));
+      if (u[a] + t * (u[b] - u[a]) > fr.gate) pass = false;
+      uint64_t ex = cx + (a & 1), ey = cy + ((a >> 1) & 1), ez = cz + ((a >> 2) & 1);
+      keys[j] = (((ex << kKeyBits | ey) << kKeyBits | ez) << 3) | uint64_t(ax);
+      double g[3] = {double(c0.x() + (a & 1)), double(c0.y() + ((a >> 1) & 1)), double(c0.z() + ((a >> 2) & 1))};
+      g[ax] += t;
+      pos[j] = Vec3(fr.centre.x + g[0] * h, fr.centre.y + g[1] * h, fr.centre.z + g[2] * h);
+    }
+    int ntri = L.apex >= 0 ? L.n - 2 : L.n;
+    if (!pass) {
+      co.gated += ntri;
+      continue;
+    }
+    for (int j = 0; j < L.n; ++j) co.verts.push_back({keys[j], pos[j]});
+    if (L.apex >= 0) {
+      for (int j = 1; j + 1 < L.n; ++j)
+        co.tris.push_back({keys[L.apex], keys[(L.apex + j) % L.n], keys[(L.apex + j + 1) % L.n]});
+    } else {
+      Vec3 m{0, 0, 0};
+      for (int j = 0; j < L.n; ++j) m += pos[j];
+      uint64_t mk = ckey | uint64_t(4 + li);
+      co.verts.push_back({mk, m / double(L.n)});
+      for (int j = 0; j < L.n; ++j) co.tris.push_back({mk, keys[j], keys[(j + 1) % L.n]});
+    }
+  }
+}
+
+/// Marching cubes over the signed leaves in parallel: per leaf its keyed triangles and its
+/// vertices, deduplicated within the leaf (a vertex repeats in up to four cells, mostly of the same leaf).
+std::vector<CellOut> march_leaves(const std::vector<const Leaf*>& mleaves, const FloatTree& st, const FloatTree& ut,
+                                  const McFrame& fr, Progress& mc_progress) {
+  std::vector<CellOut> outs(mleaves.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mleaves.size(), 8), [&](const auto& r) {
+    Accessor sacc(st), uacc(ut);
+    for (std::size_t l = r.begin(); l < r.end(); ++l)
+      for (auto it = mleaves[l]->cbeginValueOn(); it; ++it) mc_cell(it.getCoord(), *it, sacc, uacc, fr, outs[l]);
     for (std::size_t l = r.begin(); l < r.end(); ++l) {
       auto& vs = outs[l].verts;
       std::sort(vs.begin(), vs.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -234,12 +226,13 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
     }
     mc_progress.advance(r.size());
   });
-  sg.reset();
-  udf.reset();
+  return outs;
+}
 
-  // Shared vertices across leaves: sort the per-leaf unique vertices by key, renumber; each
-  // leaf maps its own (sorted) vertices to the global numbers, then its triangles' keys through
-  // its small local list.
+/// Shared vertices across leaves: sorts the per-leaf unique vertices by key and renumbers them;
+/// each leaf maps its own (sorted) vertices to the global numbers, then its triangles' keys
+/// through its small local list. Fills `out`, adds the gated faces to res.faces_gated and frees `outs`.
+void weld_leaves(std::vector<CellOut>& outs, McMesh& out, RemeshResult& res) {
   std::vector<std::size_t> toff(outs.size() + 1, 0), voff(outs.size() + 1, 0);
   for (std::size_t i = 0; i < outs.size(); ++i) {
     toff[i + 1] = toff[i] + outs[i].tris.size();
@@ -282,6 +275,49 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
       outs[i].verts = {};
     }
   });
+}
+
+}  // namespace
+
+McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshResult& res) {
+  McMesh out;
+  if (soup.tris.empty()) return out;
+  openvdb::initialize();
+  const double h = params.voxel_size;
+  const float gate = float(params.surface_gate * h);
+  const float sign_limit = float((params.surface_gate + 1.0) * h);
+
+  // 1. the band: voxels within (gate + 1) voxels of the soup, with exact unsigned distances.
+  auto t0 = Clock::now();
+  Band band = params.band == BandMethod::openvdb ? openvdb_band(soup, h, sign_limit, params, res)
+                                                 : make_band(soup, h, sign_limit);
+  if (params.band == BandMethod::exact) res.band_voxels = band.q.points.size();
+  const std::size_t np = band.q.points.size();
+  if (np == 0) return out;
+  const openvdb::Coord base = key_base(band, h);
+  res.seconds_band = since(t0);
+
+  // 2. signs, one block per leaf; the signed field and the unsigned distances go into two
+  //    sparse grids of the same leaf topology.
+  t0 = Clock::now();
+  std::vector<float> value;
+  estimate_signs(soup, band.q, h, params, value);
+  res.signed_voxels = np;
+  openvdb::FloatGrid::Ptr sg = openvdb::FloatGrid::create(0.f);
+  openvdb::FloatGrid::Ptr udf = openvdb::FloatGrid::create(0.f);
+  const std::vector<const Leaf*> mleaves = fill_grids(band, value, *sg, *udf);
+  band = Band();
+  value = std::vector<float>();
+  res.seconds_sign = since(t0);
+
+  // 3. marching cubes over the signed leaves, then one vertex numbering across leaves.
+  t0 = Clock::now();
+  Progress mc_progress("remesh: marching cubes", mleaves.size());
+  std::vector<CellOut> outs =
+      march_leaves(mleaves, sg->tree(), udf->tree(), McFrame{base, soup.centre, h, gate}, mc_progress);
+  sg.reset();
+  udf.reset();
+  weld_leaves(outs, out, res);
   res.seconds_mc = since(t0);
   return out;
 }

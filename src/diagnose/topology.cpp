@@ -50,12 +50,11 @@ struct EdgeRec {
   bool forward;    ///< traversed from the smaller to the larger index
 };
 
-/// Everything except the self-intersection count; runs inside the caller's arena.
-void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
+/// Throws UsageError when the soup is too large for 32-bit side ids or a face references a
+/// vertex that does not exist.
+void check_soup(const TriangleSoup& soup) {
   const auto& T = soup.triangles;
   const std::size_t F = T.size(), V = soup.positions.size();
-  d.vertices = V;
-  d.faces = F;
   if (F > (std::numeric_limits<uint32_t>::max() - 3) / 3 || V >= kNone)
     throw UsageError("inspect: mesh too large (" + std::to_string(F) + " faces, " + std::to_string(V) +
                      " vertices; the limit is 2^32/3 faces)");
@@ -64,92 +63,115 @@ void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
       if (T[f][k] >= V)
         throw UsageError("inspect: face " + std::to_string(f) + " references vertex " + std::to_string(T[f][k]) +
                          " but the soup has " + std::to_string(V) + " vertices");
+}
 
-  // --- vertex -> corner table (counting sort; corners of a vertex in increasing face order) ---
-  std::vector<uint32_t> start(V + 1, 0);
+/// Vertex -> corner table: the corners (3*face + k) of vertex v are corners[start[v] .. start[v+1]),
+/// in increasing face order (counting sort).
+struct VertexCorners {
+  std::vector<uint32_t> start, corners;
+};
+
+/// Builds the vertex -> corner table of the soup.
+VertexCorners vertex_corners(const TriangleSoup& soup) {
+  const auto& T = soup.triangles;
+  const std::size_t F = T.size(), V = soup.positions.size();
+  VertexCorners vc;
+  vc.start.assign(V + 1, 0);
+  auto& start = vc.start;
   for (const Tri& t : T)
     for (int k = 0; k < 3; ++k) ++start[t[k] + 1];
   for (std::size_t v = 0; v < V; ++v) start[v + 1] += start[v];
-  std::vector<uint32_t> corners(3 * F);
-  {
-    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t f = 0; f < F; ++f)
-      for (int k = 0; k < 3; ++k) corners[fill[T[f][k]]++] = static_cast<uint32_t>(3 * f + k);
-  }
+  vc.corners.resize(3 * F);
+  std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t f = 0; f < F; ++f)
+    for (int k = 0; k < 3; ++k) vc.corners[fill[T[f][k]]++] = static_cast<uint32_t>(3 * f + k);
+  return vc;
+}
 
-  // --- per-face measures: degenerate, area (deterministic block sums), bbox ---
-  {
-    constexpr std::size_t kBlock = 8192;
-    const std::size_t blocks = (F + kBlock - 1) / kBlock;
-    std::vector<double> area(blocks, 0.0);
-    std::vector<std::size_t> degenerate(blocks, 0);
-    tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
-      double a = 0;
-      std::size_t deg = 0;
-      for (std::size_t f = b * kBlock, e = std::min(F, f + kBlock); f < e; ++f) {
-        const Tri& t = T[f];
-        if (!distinct_indices(t)) {
-          ++deg;
-          continue;
-        }
-        const Vec3 &p = soup.positions[t[0]], &q = soup.positions[t[1]], &r = soup.positions[t[2]];
-        if (!is_finite(p) || !is_finite(q) || !is_finite(r) || exactly_collinear(p, q, r)) {
-          ++deg;
-          continue;
-        }
-        a += triangle_area(p, q, r);
-      }
-      area[b] = a;
-      degenerate[b] = deg;
-    });
-    d.area_m2 = 0;
-    for (double a : area) d.area_m2 += a;
-    d.degenerate_faces = std::accumulate(degenerate.begin(), degenerate.end(), std::size_t(0));
+constexpr std::size_t kBlock = 8192;  ///< items per block of the deterministic block sums
 
-    const std::size_t vblocks = (V + kBlock - 1) / kBlock;
-    std::vector<Box3> boxes(vblocks);
-    std::vector<std::size_t> unref(vblocks, 0);
-    tbb::parallel_for(std::size_t(0), vblocks, [&](std::size_t b) {
-      Box3 box;
-      std::size_t u = 0;
-      for (std::size_t v = b * kBlock, e = std::min(V, v + kBlock); v < e; ++v) {
-        if (start[v] == start[v + 1]) {
-          ++u;
-          continue;
-        }
-        box.extend(soup.positions[v]);
+/// Degenerate faces and total area (block sums added in block order, so independent of the thread count).
+void face_measures(const TriangleSoup& soup, MeshDiagnostics& d) {
+  const auto& T = soup.triangles;
+  const std::size_t F = T.size();
+  const std::size_t blocks = (F + kBlock - 1) / kBlock;
+  std::vector<double> area(blocks, 0.0);
+  std::vector<std::size_t> degenerate(blocks, 0);
+  tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
+    double a = 0;
+    std::size_t deg = 0;
+    for (std::size_t f = b * kBlock, e = std::min(F, f + kBlock); f < e; ++f) {
+      const Tri& t = T[f];
+      if (!distinct_indices(t)) {
+        ++deg;
+        continue;
       }
-      boxes[b] = box;
-      unref[b] = u;
-    });
-    for (const Box3& b : boxes)
-      if (!b.empty()) {
-        d.bbox.extend(b.min);
-        d.bbox.extend(b.max);
+      const Vec3 &p = soup.positions[t[0]], &q = soup.positions[t[1]], &r = soup.positions[t[2]];
+      if (!is_finite(p) || !is_finite(q) || !is_finite(r) || exactly_collinear(p, q, r)) {
+        ++deg;
+        continue;
       }
-    d.unreferenced_vertices = std::accumulate(unref.begin(), unref.end(), std::size_t(0));
-  }
+      a += triangle_area(p, q, r);
+    }
+    area[b] = a;
+    degenerate[b] = deg;
+  });
+  d.area_m2 = 0;
+  for (double a : area) d.area_m2 += a;
+  d.degenerate_faces = std::accumulate(degenerate.begin(), degenerate.end(), std::size_t(0));
+}
 
-  // --- duplicate faces: sort the sorted index triples ---
-  {
-    std::vector<unsigned __int128> keys(F);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, F, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t f = r.begin(); f < r.end(); ++f) {
-        Tri t = T[f];
-        std::sort(t.begin(), t.end());
-        keys[f] = (static_cast<unsigned __int128>(t[0]) << 64) | (static_cast<unsigned __int128>(t[1]) << 32) | t[2];
+/// Bounding box of the referenced vertices and the number of unreferenced ones.
+void vertex_measures(const TriangleSoup& soup, const std::vector<uint32_t>& start, MeshDiagnostics& d) {
+  const std::size_t V = soup.positions.size();
+  const std::size_t vblocks = (V + kBlock - 1) / kBlock;
+  std::vector<Box3> boxes(vblocks);
+  std::vector<std::size_t> unref(vblocks, 0);
+  tbb::parallel_for(std::size_t(0), vblocks, [&](std::size_t b) {
+    Box3 box;
+    std::size_t u = 0;
+    for (std::size_t v = b * kBlock, e = std::min(V, v + kBlock); v < e; ++v) {
+      if (start[v] == start[v + 1]) {
+        ++u;
+        continue;
       }
-    });
-    tbb::parallel_sort(keys.begin(), keys.end());
-    std::size_t dup = 0;
-    for (std::size_t i = 1; i < F; ++i) dup += keys[i] == keys[i - 1];
-    d.duplicate_faces = dup;
-  }
+      box.extend(soup.positions[v]);
+    }
+    boxes[b] = box;
+    unref[b] = u;
+  });
+  for (const Box3& b : boxes)
+    if (!b.empty()) {
+      d.bbox.extend(b.min);
+      d.bbox.extend(b.max);
+    }
+  d.unreferenced_vertices = std::accumulate(unref.begin(), unref.end(), std::size_t(0));
+}
 
-  // --- edges: each edge handled at its smaller vertex; mates of manifold sides ---
-  std::vector<uint32_t> mate(3 * F, kNone);
-  EdgeCounts ec = tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, V, 1024), EdgeCounts{},
+/// Faces with the same vertex set as an earlier one (sorted index triples, sorted).
+std::size_t duplicate_faces(const std::vector<Tri>& T) {
+  const std::size_t F = T.size();
+  std::vector<unsigned __int128> keys(F);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, F, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t f = r.begin(); f < r.end(); ++f) {
+      Tri t = T[f];
+      std::sort(t.begin(), t.end());
+      keys[f] = (static_cast<unsigned __int128>(t[0]) << 64) | (static_cast<unsigned __int128>(t[1]) << 32) | t[2];
+    }
+  });
+  tbb::parallel_sort(keys.begin(), keys.end());
+  std::size_t dup = 0;
+  for (std::size_t i = 1; i < F; ++i) dup += keys[i] == keys[i - 1];
+  return dup;
+}
+
+/// The per-edge pass, each edge handled at its smaller vertex: boundary, non-manifold and
+/// inconsistently oriented edges, and mate[side] = the face across each side of a manifold edge.
+EdgeCounts edge_pass(const std::vector<Tri>& T, const VertexCorners& vc, std::vector<uint32_t>& mate) {
+  const auto& start = vc.start;
+  const auto& corners = vc.corners;
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, start.size() - 1, 1024), EdgeCounts{},
       [&](const tbb::blocked_range<std::size_t>& r, EdgeCounts acc) {
         std::vector<EdgeRec> recs;
         for (std::size_t vv = r.begin(); vv < r.end(); ++vv) {
@@ -189,15 +211,17 @@ void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
         a.join(b);
         return a;
       });
-  d.boundary_edges = ec.boundary;
-  d.nonmanifold_edges = ec.nonmanifold;
-  d.inconsistent_edges = ec.inconsistent;
+}
 
-  // --- non-manifold vertices: fans of the incident faces across manifold edges. fan_rep[c] is
-  // the first corner of the fan that corner c belongs to (a node "vertex within one fan"). ---
-  std::vector<uint32_t> fan_rep(3 * F, kNone);
-  d.nonmanifold_vertices = tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, V, 1024), std::size_t(0),
+/// Non-manifold vertices: vertices whose incident faces form more than one fan across manifold
+/// edges. Sets fan_rep[c] to the first corner of the fan that corner c belongs to (a node
+/// "vertex within one fan").
+std::size_t nonmanifold_vertices(const std::vector<Tri>& T, const VertexCorners& vc, const std::vector<uint32_t>& mate,
+                                 std::vector<uint32_t>& fan_rep) {
+  const auto& start = vc.start;
+  const auto& corners = vc.corners;
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, start.size() - 1, 1024), std::size_t(0),
       [&](const tbb::blocked_range<std::size_t>& r, std::size_t acc) {
         std::vector<uint32_t> faces, sides, cs;
         UnionFind<uint32_t> sets;
@@ -232,46 +256,72 @@ void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
         return acc;
       },
       [](std::size_t a, std::size_t b) { return a + b; });
+}
 
-  // --- components (faces connected through shared vertices) and boundary loops ---
-  {
-    UnionFind<uint32_t> uf(V);
-    for (const Tri& t : T) {
-      uf.unite(t[0], t[1]);
-      uf.unite(t[0], t[2]);
+/// Components (faces connected through shared vertices): their number and the faces of the largest.
+void components(const TriangleSoup& soup, MeshDiagnostics& d) {
+  const std::size_t V = soup.positions.size();
+  UnionFind<uint32_t> uf(V);
+  for (const Tri& t : soup.triangles) {
+    uf.unite(t[0], t[1]);
+    uf.unite(t[0], t[2]);
+  }
+  std::vector<uint32_t> count(V, 0);
+  for (const Tri& t : soup.triangles) ++count[uf.find(t[0])];
+  std::size_t comps = 0, largest = 0;
+  for (std::size_t v = 0; v < V; ++v)
+    if (count[v]) {
+      ++comps;
+      largest = std::max<std::size_t>(largest, count[v]);
     }
-    std::vector<uint32_t> count(V, 0);
-    for (const Tri& t : T) ++count[uf.find(t[0])];
-    std::size_t comps = 0, largest = 0;
-    for (std::size_t v = 0; v < V; ++v)
-      if (count[v]) {
-        ++comps;
-        largest = std::max<std::size_t>(largest, count[v]);
-      }
-    d.components = comps;
-    d.largest_component_faces = largest;
+  d.components = comps;
+  d.largest_component_faces = largest;
+}
 
-  }
-  {
-    // Boundary loops: boundary edges joined at their end vertices, a vertex split into its fans
-    // (so two loops touching at a bowtie vertex stay two).
-    UnionFind<uint32_t> loops(3 * F);
-    auto node = [&](uint32_t side, int end) {
-      const uint32_t f = side / 3, k = side % 3;
-      return fan_rep[3 * f + (k + end) % 3];
-    };
-    for (uint32_t s : ec.boundary_sides) loops.unite(node(s, 0), node(s, 1));
-    std::vector<char> seen(3 * F, 0);
-    std::size_t nloops = 0;
-    for (uint32_t s : ec.boundary_sides) {
-      const uint32_t r = loops.find(node(s, 0));
-      if (!seen[r]) {
-        seen[r] = 1;
-        ++nloops;
-      }
+/// Boundary loops: boundary edges joined at their end vertices, a vertex split into its fans
+/// (so two loops touching at a bowtie vertex stay two).
+std::size_t boundary_loops(const std::vector<uint32_t>& boundary_sides, const std::vector<uint32_t>& fan_rep) {
+  const std::size_t nc = fan_rep.size();
+  UnionFind<uint32_t> loops(nc);
+  auto node = [&](uint32_t side, int end) {
+    const uint32_t f = side / 3, k = side % 3;
+    return fan_rep[3 * f + (k + end) % 3];
+  };
+  for (uint32_t s : boundary_sides) loops.unite(node(s, 0), node(s, 1));
+  std::vector<char> seen(nc, 0);
+  std::size_t nloops = 0;
+  for (uint32_t s : boundary_sides) {
+    const uint32_t r = loops.find(node(s, 0));
+    if (!seen[r]) {
+      seen[r] = 1;
+      ++nloops;
     }
-    d.boundary_loops = nloops;
   }
+  return nloops;
+}
+
+/// Everything except the self-intersection count; runs inside the caller's arena.
+void topology(const TriangleSoup& soup, MeshDiagnostics& d) {
+  const auto& T = soup.triangles;
+  const std::size_t F = T.size(), V = soup.positions.size();
+  d.vertices = V;
+  d.faces = F;
+  check_soup(soup);
+  const VertexCorners vc = vertex_corners(soup);
+  face_measures(soup, d);
+  vertex_measures(soup, vc.start, d);
+  d.duplicate_faces = duplicate_faces(T);
+
+  std::vector<uint32_t> mate(3 * F, kNone);
+  const EdgeCounts ec = edge_pass(T, vc, mate);
+  d.boundary_edges = ec.boundary;
+  d.nonmanifold_edges = ec.nonmanifold;
+  d.inconsistent_edges = ec.inconsistent;
+
+  std::vector<uint32_t> fan_rep(3 * F, kNone);
+  d.nonmanifold_vertices = nonmanifold_vertices(T, vc, mate, fan_rep);
+  components(soup, d);
+  d.boundary_loops = boundary_loops(ec.boundary_sides, fan_rep);
   d.closed = F > 0 && d.boundary_edges == 0 && d.nonmanifold_edges == 0;
 }
 

@@ -617,9 +617,17 @@ std::string texture_bytes(const Material& m, std::string& mime) {
   return png;
 }
 
-}  // namespace
+/// The JSON arrays and the binary chunk a GLB is built from.
+struct GlbParts {
+  nlohmann::json accessors = nlohmann::json::array(), views = nlohmann::json::array(),
+                 primitives = nlohmann::json::array(), materials = nlohmann::json::array(),
+                 textures = nlohmann::json::array(), images = nlohmann::json::array();
+  BinBuilder bin;
+};
 
-void write_glb(const std::string& path, const TriangleSoup& soup, const std::string& extras_json, const Vec3& offset) {
+/// Checks the soup's per-corner and per-face arrays and vertex indices (std::invalid_argument)
+/// and parses `extras_json` (null when empty; must be a JSON object).
+nlohmann::json checked_extras(const TriangleSoup& soup, const std::string& extras_json) {
   using nlohmann::json;
   const std::size_t nf = soup.num_faces();
   if (soup.has_uvs() && soup.corner_uvs.size() != 3 * nf) throw std::invalid_argument("write_glb: corner_uvs size mismatch");
@@ -632,111 +640,131 @@ void write_glb(const std::string& path, const TriangleSoup& soup, const std::str
     extras = json::parse(extras_json, nullptr, false);
     if (extras.is_discarded() || !extras.is_object()) throw std::invalid_argument("write_glb: extras is not a JSON object");
   }
+  return extras;
+}
 
-  // Faces grouped by material; -1 (and out-of-range ids) form the last group.
+/// Faces grouped by material; -1 (and out-of-range ids) form the last group.
+std::vector<std::vector<uint32_t>> material_groups(const TriangleSoup& soup) {
   const int nm = static_cast<int>(soup.materials.size());
   std::vector<std::vector<uint32_t>> groups(nm + 1);
-  for (std::size_t f = 0; f < nf; ++f) {
+  for (std::size_t f = 0; f < soup.num_faces(); ++f) {
     int m = soup.material_of(f);
     groups[(m >= 0 && m < nm) ? m : nm].push_back(static_cast<uint32_t>(f));
   }
+  return groups;
+}
 
+/// The vertices of a face group, one per distinct (vertex, UV) corner: positions minus `offset`
+/// in glTF axes (Y up), UVs with the top-left origin, and the corner indices.
+void weld_corners(const TriangleSoup& soup, const std::vector<uint32_t>& faces, const Vec3& offset,
+                  std::vector<float>& pos, std::vector<float>& uv, std::vector<uint32_t>& idx) {
+  std::unordered_map<CornerKey, uint32_t, CornerHash> map;
+  map.reserve(faces.size() * 2);
+  idx.reserve(faces.size() * 3);
+  for (uint32_t f : faces)
+    for (int k = 0; k < 3; ++k) {
+      uint32_t v = soup.triangles[f][k];
+      CornerKey key{v, 0, 0};
+      Vec2f t;
+      if (soup.has_uvs()) {
+        t = soup.corner_uvs[3 * f + k];
+        t.v = 1.0f - t.v;  // glTF UV origin is top-left
+        std::memcpy(&key.u_bits, &t.u, 4);
+        std::memcpy(&key.v_bits, &t.v, 4);
+      }
+      auto [it, inserted] = map.emplace(key, static_cast<uint32_t>(pos.size() / 3));
+      if (inserted) {
+        const Vec3 p = soup.positions[v] - offset;
+        pos.push_back(static_cast<float>(p.x));
+        pos.push_back(static_cast<float>(p.z));   // local Z up -> glTF Y up
+        pos.push_back(static_cast<float>(-p.y));
+        if (soup.has_uvs()) { uv.push_back(t.u); uv.push_back(t.v); }
+      }
+      idx.push_back(it->second);
+    }
+}
+
+/// The glTF material of soup material g (its texture embedded when textured and the soup has
+/// UVs, else its diffuse colour); returns its index in parts.materials.
+std::size_t add_material(const TriangleSoup& soup, int g, GlbParts& parts) {
+  using nlohmann::json;
+  const Material& m = soup.materials[g];
+  json gm;
+  gm["name"] = m.name.empty() ? "material" + std::to_string(g) : m.name;
+  json pbr = {{"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
+  if (m.textured() && soup.has_uvs()) {
+    std::string mime;
+    std::string bytes = texture_bytes(m, mime);
+    int bv = parts.bin.add_view(bytes.data(), bytes.size(), 0, parts.views);
+    parts.images.push_back({{"bufferView", bv}, {"mimeType", mime}});
+    parts.textures.push_back({{"sampler", 0}, {"source", parts.images.size() - 1}});
+    pbr["baseColorTexture"] = {{"index", parts.textures.size() - 1}};
+  } else {
+    pbr["baseColorFactor"] = json::array({m.diffuse[0], m.diffuse[1], m.diffuse[2], 1.0f});
+  }
+  gm["pbrMetallicRoughness"] = pbr;
+  parts.materials.push_back(gm);
+  return parts.materials.size() - 1;
+}
+
+/// One triangle primitive for the faces of material group g (g == number of materials: no
+/// material): position (with bounds), UV and index accessors, and its material.
+void add_primitive(const TriangleSoup& soup, int g, const std::vector<uint32_t>& faces, const Vec3& offset,
+                   GlbParts& parts) {
+  using nlohmann::json;
+  std::vector<float> pos, uv;
+  std::vector<uint32_t> idx;
+  weld_corners(soup, faces, offset, pos, uv, idx);
+  const std::size_t nv = pos.size() / 3;
+  std::array<float, 3> mn{INFINITY, INFINITY, INFINITY}, mx{-INFINITY, -INFINITY, -INFINITY};
+  for (std::size_t i = 0; i < nv; ++i)
+    for (int c = 0; c < 3; ++c) {
+      mn[c] = std::min(mn[c], pos[3 * i + c]);
+      mx[c] = std::max(mx[c], pos[3 * i + c]);
+    }
+  for (int c = 0; c < 3; ++c)
+    if (!std::isfinite(mn[c]) || !std::isfinite(mx[c])) throw std::invalid_argument("write_glb: non-finite position");
+  auto& accessors = parts.accessors;
+  json prim;
+  int pv = parts.bin.add_view(pos.data(), pos.size() * 4, kArrayBuffer, parts.views);
+  accessors.push_back({{"bufferView", pv}, {"componentType", kFloat}, {"count", nv}, {"type", "VEC3"},
+                       {"min", json::array({mn[0], mn[1], mn[2]})}, {"max", json::array({mx[0], mx[1], mx[2]})}});
+  prim["attributes"]["POSITION"] = accessors.size() - 1;
+  if (soup.has_uvs()) {
+    int tv = parts.bin.add_view(uv.data(), uv.size() * 4, kArrayBuffer, parts.views);
+    accessors.push_back({{"bufferView", tv}, {"componentType", kFloat}, {"count", nv}, {"type", "VEC2"}});
+    prim["attributes"]["TEXCOORD_0"] = accessors.size() - 1;
+  }
+  int iv;
+  int ictype;
+  if (nv < 65535) {
+    std::vector<uint16_t> i16(idx.begin(), idx.end());
+    iv = parts.bin.add_view(i16.data(), i16.size() * 2, kElementArrayBuffer, parts.views);
+    ictype = kUShort;
+  } else {
+    iv = parts.bin.add_view(idx.data(), idx.size() * 4, kElementArrayBuffer, parts.views);
+    ictype = kUInt;
+  }
+  accessors.push_back({{"bufferView", iv}, {"componentType", ictype}, {"count", idx.size()}, {"type", "SCALAR"}});
+  prim["indices"] = accessors.size() - 1;
+  prim["mode"] = 4;
+  if (g < static_cast<int>(soup.materials.size())) prim["material"] = add_material(soup, g, parts);
+  parts.primitives.push_back(prim);
+}
+
+/// The glTF document: asset (with extras), one node (translated by `offset`, with the mesh when
+/// there are primitives), one scene, materials, textures with one sampler, accessors, views and
+/// the buffer. Pads the binary chunk to 4 bytes.
+nlohmann::json glb_document(const nlohmann::json& extras, const Vec3& offset, GlbParts& parts) {
+  using nlohmann::json;
   json doc;
   doc["asset"] = {{"version", "2.0"}, {"generator", "owtbuild"}};
   if (!extras.is_null()) doc["asset"]["extras"] = extras;
-  json accessors = json::array(), views = json::array(), primitives = json::array(), materials = json::array(),
-       textures = json::array(), images = json::array();
-  BinBuilder bin;
-  std::map<int, int> material_index;  // soup material -> glTF material
-
-  for (int g = 0; g <= nm; ++g) {
-    const auto& faces = groups[g];
-    if (faces.empty()) continue;
-    std::unordered_map<CornerKey, uint32_t, CornerHash> map;
-    map.reserve(faces.size() * 2);
-    std::vector<float> pos, uv;
-    std::vector<uint32_t> idx;
-    idx.reserve(faces.size() * 3);
-    for (uint32_t f : faces)
-      for (int k = 0; k < 3; ++k) {
-        uint32_t v = soup.triangles[f][k];
-        CornerKey key{v, 0, 0};
-        Vec2f t;
-        if (soup.has_uvs()) {
-          t = soup.corner_uvs[3 * f + k];
-          t.v = 1.0f - t.v;  // glTF UV origin is top-left
-          std::memcpy(&key.u_bits, &t.u, 4);
-          std::memcpy(&key.v_bits, &t.v, 4);
-        }
-        auto [it, inserted] = map.emplace(key, static_cast<uint32_t>(pos.size() / 3));
-        if (inserted) {
-          const Vec3 p = soup.positions[v] - offset;
-          pos.push_back(static_cast<float>(p.x));
-          pos.push_back(static_cast<float>(p.z));   // local Z up -> glTF Y up
-          pos.push_back(static_cast<float>(-p.y));
-          if (soup.has_uvs()) { uv.push_back(t.u); uv.push_back(t.v); }
-        }
-        idx.push_back(it->second);
-      }
-    const std::size_t nv = pos.size() / 3;
-    std::array<float, 3> mn{INFINITY, INFINITY, INFINITY}, mx{-INFINITY, -INFINITY, -INFINITY};
-    for (std::size_t i = 0; i < nv; ++i)
-      for (int c = 0; c < 3; ++c) {
-        mn[c] = std::min(mn[c], pos[3 * i + c]);
-        mx[c] = std::max(mx[c], pos[3 * i + c]);
-      }
-    for (int c = 0; c < 3; ++c)
-      if (!std::isfinite(mn[c]) || !std::isfinite(mx[c])) throw std::invalid_argument("write_glb: non-finite position");
-    json prim;
-    int pv = bin.add_view(pos.data(), pos.size() * 4, kArrayBuffer, views);
-    accessors.push_back({{"bufferView", pv}, {"componentType", kFloat}, {"count", nv}, {"type", "VEC3"},
-                         {"min", json::array({mn[0], mn[1], mn[2]})}, {"max", json::array({mx[0], mx[1], mx[2]})}});
-    prim["attributes"]["POSITION"] = accessors.size() - 1;
-    if (soup.has_uvs()) {
-      int tv = bin.add_view(uv.data(), uv.size() * 4, kArrayBuffer, views);
-      accessors.push_back({{"bufferView", tv}, {"componentType", kFloat}, {"count", nv}, {"type", "VEC2"}});
-      prim["attributes"]["TEXCOORD_0"] = accessors.size() - 1;
-    }
-    int iv;
-    int ictype;
-    if (nv < 65535) {
-      std::vector<uint16_t> i16(idx.begin(), idx.end());
-      iv = bin.add_view(i16.data(), i16.size() * 2, kElementArrayBuffer, views);
-      ictype = kUShort;
-    } else {
-      iv = bin.add_view(idx.data(), idx.size() * 4, kElementArrayBuffer, views);
-      ictype = kUInt;
-    }
-    accessors.push_back({{"bufferView", iv}, {"componentType", ictype}, {"count", idx.size()}, {"type", "SCALAR"}});
-    prim["indices"] = accessors.size() - 1;
-    prim["mode"] = 4;
-    if (g < nm) {
-      const Material& m = soup.materials[g];
-      json gm;
-      gm["name"] = m.name.empty() ? "material" + std::to_string(g) : m.name;
-      json pbr = {{"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
-      if (m.textured() && soup.has_uvs()) {
-        std::string mime;
-        std::string bytes = texture_bytes(m, mime);
-        int bv = bin.add_view(bytes.data(), bytes.size(), 0, views);
-        images.push_back({{"bufferView", bv}, {"mimeType", mime}});
-        textures.push_back({{"sampler", 0}, {"source", images.size() - 1}});
-        pbr["baseColorTexture"] = {{"index", textures.size() - 1}};
-      } else {
-        pbr["baseColorFactor"] = json::array({m.diffuse[0], m.diffuse[1], m.diffuse[2], 1.0f});
-      }
-      gm["pbrMetallicRoughness"] = pbr;
-      materials.push_back(gm);
-      prim["material"] = materials.size() - 1;
-    }
-    primitives.push_back(prim);
-  }
-
   json node = {{"name", "owt"}};
   if (offset.x != 0 || offset.y != 0 || offset.z != 0) node["translation"] = json::array({offset.x, offset.z, -offset.y});
-  if (!primitives.empty()) {
+  if (!parts.primitives.empty()) {
     json mesh = json::object();
-    mesh["primitives"] = primitives;
+    mesh["primitives"] = parts.primitives;
     doc["meshes"] = json::array();
     doc["meshes"].push_back(mesh);
     node["mesh"] = 0;
@@ -749,25 +777,30 @@ void write_glb(const std::string& path, const TriangleSoup& soup, const std::str
   doc["scenes"] = json::array();
   doc["scenes"].push_back(scene);
   doc["scene"] = 0;
-  if (!materials.empty()) doc["materials"] = materials;
-  if (!textures.empty()) {
-    doc["textures"] = textures;
-    doc["images"] = images;
+  if (!parts.materials.empty()) doc["materials"] = parts.materials;
+  if (!parts.textures.empty()) {
+    doc["textures"] = parts.textures;
+    doc["images"] = parts.images;
     json sampler = {{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 33071}, {"wrapT", 33071}};
     doc["samplers"] = json::array();
     doc["samplers"].push_back(sampler);
   }
-  std::string& b = bin.bytes();
+  std::string& b = parts.bin.bytes();
   while (b.size() % 4) b.push_back('\0');
   if (!b.empty()) {
-    doc["accessors"] = accessors;
-    doc["bufferViews"] = views;
+    doc["accessors"] = parts.accessors;
+    doc["bufferViews"] = parts.views;
     json buffer = json::object();
     buffer["byteLength"] = b.size();
     doc["buffers"] = json::array();
     doc["buffers"].push_back(buffer);
   }
-  std::string js = doc.dump();
+  return doc;
+}
+
+/// Writes the GLB container (header, JSON chunk padded with spaces, BIN chunk when not empty)
+/// atomically to `path`; throws std::invalid_argument beyond the 4 GB GLB limit.
+void write_glb_container(const std::string& path, std::string js, const std::string& b) {
   while (js.size() % 4) js.push_back(' ');
   const uint64_t total = 12 + 8 + js.size() + (b.empty() ? 0 : 8 + b.size());
   if (total > std::numeric_limits<uint32_t>::max()) throw std::invalid_argument("write_glb: output exceeds 4 GB (GLB limit)");
@@ -790,6 +823,18 @@ void write_glb(const std::string& path, const TriangleSoup& soup, const std::str
     os.close();
     if (!os) throw std::runtime_error("write failed: " + tmp);
   });
+}
+
+}  // namespace
+
+void write_glb(const std::string& path, const TriangleSoup& soup, const std::string& extras_json, const Vec3& offset) {
+  const nlohmann::json extras = checked_extras(soup, extras_json);
+  const auto groups = material_groups(soup);
+  GlbParts parts;
+  for (int g = 0; g < static_cast<int>(groups.size()); ++g)
+    if (!groups[g].empty()) add_primitive(soup, g, groups[g], offset, parts);
+  const nlohmann::json doc = glb_document(extras, offset, parts);
+  write_glb_container(path, doc.dump(), parts.bin.bytes());
 }
 
 }  // namespace owt

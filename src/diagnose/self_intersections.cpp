@@ -115,17 +115,25 @@ inline bool boxes_overlap(const FaceBox& a, const FaceBox& b) {
          a.lo[2] <= b.hi[2] && b.lo[2] <= a.hi[2];
 }
 
-/// Uniform-grid broad phase. Every box is entered in the grid cells it overlaps; a pair of
-/// overlapping boxes is tested only in the one cell that holds the minimum corner of the
-/// intersection of the two boxes, so each pair is seen exactly once. Cells are processed in
-/// parallel. Boxes covering more than kMaxCells cells ("large") are matched against all boxes
-/// with CGAL::box_intersection_d instead.
-std::size_t grid_pairs(const Prepared& pr, const std::vector<FaceBox>& boxes) {
-  constexpr std::size_t kMaxCells = 64;        // boxes over more cells go to the "large" path
-  constexpr std::size_t kCrowdedCell = 4096;   // cells with more boxes use CGAL box intersection
+/// The uniform grid of the broad phase: origin and inverse cell size, 21 bits of cell index per axis.
+struct BoxGrid {
+  Vec3 lo;
+  double inv = 1.0;
+  /// The cell index along axis d of coordinate v (clamped to the grid).
+  uint32_t cell(double v, int d) const {
+    const double c = std::floor((v - lo[d]) * inv);
+    return static_cast<uint32_t>(std::min(std::max(c, 0.0), double((1 << 21) - 1)));
+  }
+  /// The key of cell (x, y, z).
+  static uint64_t key(uint32_t x, uint32_t y, uint32_t z) {
+    return (static_cast<uint64_t>(x) << 42) | (static_cast<uint64_t>(y) << 21) | z;
+  }
+};
+
+/// Cell size: twice the median of the largest box extent (sampled), at least a tiny fraction
+/// of the scene so that the cell indices fit in 21 bits per axis.
+BoxGrid make_grid(const std::vector<FaceBox>& boxes) {
   const std::size_t n = boxes.size();
-  // Cell size: twice the median of the largest box extent (sampled), at least a tiny fraction
-  // of the scene so that the cell indices fit in 21 bits per axis.
   Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
   for (const FaceBox& b : boxes) {
     lo = cwise_min(lo, Vec3{b.lo[0], b.lo[1], b.lo[2]});
@@ -142,24 +150,32 @@ std::size_t grid_pairs(const Prepared& pr, const std::vector<FaceBox>& boxes) {
   double h = 2.0 * ext[ext.size() / 2];
   h = std::max(h, span / double((1 << 21) - 2));
   if (!(h > 0)) h = 1.0;
-  const double inv = 1.0 / h;
-  auto cell = [&](double v, int d) {
-    const double c = std::floor((v - lo[d]) * inv);
-    return static_cast<uint32_t>(std::min(std::max(c, 0.0), double((1 << 21) - 1)));
-  };
-  auto key = [](uint32_t x, uint32_t y, uint32_t z) {
-    return (static_cast<uint64_t>(x) << 42) | (static_cast<uint64_t>(y) << 21) | z;
-  };
+  BoxGrid grid;
+  grid.lo = lo;
+  grid.inv = 1.0 / h;
+  return grid;
+}
 
-  // Entries (cell key, box index), counted then filled in parallel.
+/// One box entered in one grid cell.
+struct CellEntry {
+  uint64_t key;
+  uint32_t box;
+  bool operator<(const CellEntry& o) const { return key != o.key ? key < o.key : box < o.box; }
+};
+
+/// Entries (cell key, box index) of every box over at most max_cells cells, counted then filled
+/// in parallel and sorted; the other boxes are marked in `large`.
+std::vector<CellEntry> grid_entries(const BoxGrid& grid, const std::vector<FaceBox>& boxes, std::size_t max_cells,
+                                    std::vector<char>& large) {
+  const std::size_t n = boxes.size();
   std::vector<std::size_t> ncells(n + 1, 0);
-  std::vector<char> large(n, 0);
+  large.assign(n, 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const FaceBox& b = boxes[i];
       std::size_t c = 1;
-      for (int d = 0; d < 3; ++d) c *= cell(b.hi[d], d) - cell(b.lo[d], d) + 1;
-      if (c > kMaxCells) {
+      for (int d = 0; d < 3; ++d) c *= grid.cell(b.hi[d], d) - grid.cell(b.lo[d], d) + 1;
+      if (c > max_cells) {
         large[i] = 1;
         c = 0;
       }
@@ -167,24 +183,83 @@ std::size_t grid_pairs(const Prepared& pr, const std::vector<FaceBox>& boxes) {
     }
   });
   for (std::size_t i = 0; i < n; ++i) ncells[i + 1] += ncells[i];
-  struct Entry {
-    uint64_t key;
-    uint32_t box;
-    bool operator<(const Entry& o) const { return key != o.key ? key < o.key : box < o.box; }
-  };
-  std::vector<Entry> entries(ncells[n]);
+  std::vector<CellEntry> entries(ncells[n]);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       if (large[i]) continue;
       const FaceBox& b = boxes[i];
       std::size_t e = ncells[i];
-      for (uint32_t z = cell(b.lo[2], 2); z <= cell(b.hi[2], 2); ++z)
-        for (uint32_t y = cell(b.lo[1], 1); y <= cell(b.hi[1], 1); ++y)
-          for (uint32_t x = cell(b.lo[0], 0); x <= cell(b.hi[0], 0); ++x)
-            entries[e++] = {key(x, y, z), static_cast<uint32_t>(i)};
+      for (uint32_t z = grid.cell(b.lo[2], 2); z <= grid.cell(b.hi[2], 2); ++z)
+        for (uint32_t y = grid.cell(b.lo[1], 1); y <= grid.cell(b.hi[1], 1); ++y)
+          for (uint32_t x = grid.cell(b.lo[0], 0); x <= grid.cell(b.hi[0], 0); ++x)
+            entries[e++] = {BoxGrid::key(x, y, z), static_cast<uint32_t>(i)};
     }
   });
   tbb::parallel_sort(entries.begin(), entries.end());
+  return entries;
+}
+
+/// Intersecting pairs among the boxes `local` of the cell with key k, counting only the pairs
+/// this cell owns (it holds the minimum corner of the two boxes' intersection). A crowded cell
+/// (more than crowded boxes: much finer triangles than the median here) uses sub-quadratic
+/// CGAL box intersection, the others a sweep along x (which sorts `local`).
+std::size_t cell_pairs(const Prepared& pr, const BoxGrid& grid, uint64_t k, std::vector<FaceBox>& local,
+                       std::size_t crowded) {
+  const uint32_t cx = static_cast<uint32_t>(k >> 42), cy = static_cast<uint32_t>((k >> 21) & 0x1fffff),
+                 cz = static_cast<uint32_t>(k & 0x1fffff);
+  auto owned = [&](const FaceBox& a, const FaceBox& b) {
+    return grid.cell(std::max(a.lo[0], b.lo[0]), 0) == cx && grid.cell(std::max(a.lo[1], b.lo[1]), 1) == cy &&
+           grid.cell(std::max(a.lo[2], b.lo[2]), 2) == cz;
+  };
+  std::size_t acc = 0;
+  if (local.size() > crowded) {
+    CGAL::box_self_intersection_d<CGAL::Sequential_tag>(
+        local.begin(), local.end(), [&](const FaceBox& a, const FaceBox& b) {
+          if (owned(a, b)) acc += pair_intersects(pr, a.face, b.face);
+        });
+    return acc;
+  }
+  std::sort(local.begin(), local.end(), [](const FaceBox& a, const FaceBox& b) { return a.lo[0] < b.lo[0]; });
+  for (std::size_t i = 0; i < local.size(); ++i) {
+    const FaceBox& a = local[i];
+    for (std::size_t j = i + 1; j < local.size() && local[j].lo[0] <= a.hi[0]; ++j) {
+      const FaceBox& b = local[j];
+      if (!boxes_overlap(a, b) || !owned(a, b)) continue;  // else: another cell's pair
+      acc += pair_intersects(pr, a.face, b.face);
+    }
+  }
+  return acc;
+}
+
+/// Intersecting pairs of the large boxes against all boxes (CGAL::box_intersection_d); a
+/// large-large pair is reported in both orders (and each large box meets itself): kept once.
+std::size_t large_box_pairs(const Prepared& pr, const std::vector<FaceBox>& boxes, const std::vector<char>& large) {
+  std::vector<FaceBox> big;
+  for (std::size_t i = 0; i < boxes.size(); ++i)
+    if (large[i]) big.push_back(boxes[i]);
+  if (big.empty()) return 0;
+  std::vector<char> is_large(pr.canon.size(), 0);
+  for (const FaceBox& b : big) is_large[b.face] = 1;
+  std::vector<FaceBox> all(boxes);
+  std::size_t extra = 0;
+  CGAL::box_intersection_d(big.begin(), big.end(), all.begin(), all.end(), [&](const FaceBox& a, const FaceBox& b) {
+    if (a.face == b.face || (is_large[b.face] && b.face < a.face)) return;
+    extra += pair_intersects(pr, a.face, b.face);
+  });
+  return extra;
+}
+
+/// Uniform-grid broad phase. Every box is entered in the grid cells it overlaps; a pair of
+/// overlapping boxes is tested only in the one cell that holds the minimum corner of the
+/// intersection of the two boxes, so each pair is seen exactly once. Cells are processed in
+/// parallel. Boxes covering more than kMaxCells cells ("large") are matched against all boxes
+/// with CGAL::box_intersection_d instead.
+std::size_t grid_pairs(const Prepared& pr, const std::vector<FaceBox>& boxes) {
+  constexpr std::size_t kMaxCells = 64;        // boxes over more cells go to the "large" path
+  constexpr std::size_t kCrowdedCell = 4096;   // cells with more boxes use CGAL box intersection
+  const BoxGrid grid = make_grid(boxes);
+  std::vector<char> large;
+  const std::vector<CellEntry> entries = grid_entries(grid, boxes, kMaxCells, large);
   std::vector<std::size_t> groups;  // start of each run of equal keys, plus the end
   for (std::size_t i = 0; i < entries.size(); ++i)
     if (i == 0 || entries[i].key != entries[i - 1].key) groups.push_back(i);
@@ -197,55 +272,14 @@ std::size_t grid_pairs(const Prepared& pr, const std::vector<FaceBox>& boxes) {
         for (std::size_t g = r.begin(); g < r.end(); ++g) {
           const std::size_t b0 = groups[g], b1 = groups[g + 1];
           if (b1 - b0 < 2) continue;
-          const uint64_t k = entries[b0].key;
-          const uint32_t cx = static_cast<uint32_t>(k >> 42), cy = static_cast<uint32_t>((k >> 21) & 0x1fffff),
-                         cz = static_cast<uint32_t>(k & 0x1fffff);
           local.clear();
           for (std::size_t e = b0; e < b1; ++e) local.push_back(boxes[entries[e].box]);
-          auto owned = [&](const FaceBox& a, const FaceBox& b) {
-            return cell(std::max(a.lo[0], b.lo[0]), 0) == cx && cell(std::max(a.lo[1], b.lo[1]), 1) == cy &&
-                   cell(std::max(a.lo[2], b.lo[2]), 2) == cz;
-          };
-          if (local.size() > kCrowdedCell) {
-            // A crowded cell (much finer triangles than the median here): sub-quadratic CGAL
-            // box intersection on its boxes rather than the sweep below.
-            CGAL::box_self_intersection_d<CGAL::Sequential_tag>(
-                local.begin(), local.end(), [&](const FaceBox& a, const FaceBox& b) {
-                  if (owned(a, b)) acc += pair_intersects(pr, a.face, b.face);
-                });
-            continue;
-          }
-          std::sort(local.begin(), local.end(), [](const FaceBox& a, const FaceBox& b) { return a.lo[0] < b.lo[0]; });
-          for (std::size_t i = 0; i < local.size(); ++i) {
-            const FaceBox& a = local[i];
-            for (std::size_t j = i + 1; j < local.size() && local[j].lo[0] <= a.hi[0]; ++j) {
-              const FaceBox& b = local[j];
-              if (!boxes_overlap(a, b) || !owned(a, b)) continue;  // else: another cell's pair
-              acc += pair_intersects(pr, a.face, b.face);
-            }
-          }
+          acc += cell_pairs(pr, grid, entries[b0].key, local, kCrowdedCell);
         }
         return acc;
       },
       [](std::size_t a, std::size_t b) { return a + b; });
-
-  std::vector<FaceBox> big;
-  for (std::size_t i = 0; i < n; ++i)
-    if (large[i]) big.push_back(boxes[i]);
-  if (!big.empty()) {
-    // Large boxes against all boxes; a large-large pair is reported in both orders (and each
-    // large box meets itself): keep it once.
-    std::vector<char> is_large(pr.canon.size(), 0);
-    for (const FaceBox& b : big) is_large[b.face] = 1;
-    std::vector<FaceBox> all(boxes);
-    std::size_t extra = 0;
-    CGAL::box_intersection_d(big.begin(), big.end(), all.begin(), all.end(), [&](const FaceBox& a, const FaceBox& b) {
-      if (a.face == b.face || (is_large[b.face] && b.face < a.face)) return;
-      extra += pair_intersects(pr, a.face, b.face);
-    });
-    total += extra;
-  }
-  return total;
+  return total + large_box_pairs(pr, boxes, large);
 }
 
 std::size_t count_pairs(const TriangleSoup& soup, BroadPhase method) {

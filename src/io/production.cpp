@@ -1,13 +1,13 @@
 // ContextCapture / iTwin Capture OBJ production ingest: metadata.xml (pugixml), tile discovery
 // (finest level of detail per tile folder), parallel tile parsing, AOI crop; and read_input().
 #include "io/aoi.hpp"
+#include "io/parallel_parse.hpp"
 
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include <owt/log.hpp>
 
 #include <pugixml.hpp>
-#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -167,30 +167,19 @@ Ingested read_production(const std::string& path, const IngestParams& params) {
   std::vector<TriangleSoup> parts(files.size());
   std::vector<std::vector<std::string>> warns(files.size());
   std::vector<std::size_t> cropped(files.size(), 0);
-  std::vector<std::exception_ptr> errors(files.size());
   ObjParseOptions opt;
   opt.root_dir = root.string();
   opt.check_textures = params.check_textures;
-  Progress progress("ingest tiles", files.size());
   const int threads = params.threads > 0 ? params.threads : tbb::this_task_arena::max_concurrency();
   tbb::task_arena arena(threads);
-  arena.execute([&] {
-    tbb::parallel_for(std::size_t(0), files.size(), [&](std::size_t i) {
-      try {
-        parts[i] = read_obj(files[i], &warns[i], opt);
-        if (params.aoi) {
-          const auto& a = *params.aoi;
-          cropped[i] = crop_xy(parts[i], a[0], a[1], a[2], a[3]);
-        }
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-      progress.advance();
-    }, tbb::simple_partitioner());
+  // On failure: the error of the first failing tile in name order.
+  io_detail::parallel_parse(arena, files.size(), "ingest tiles", [&](std::size_t i) {
+    parts[i] = read_obj(files[i], &warns[i], opt);
+    if (params.aoi) {
+      const auto& a = *params.aoi;
+      cropped[i] = crop_xy(parts[i], a[0], a[1], a[2], a[3]);
+    }
   });
-  progress.done();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);  // the first failing tile in name order
   out.soup = concatenate_soups(parts);
   for (std::size_t i = 0; i < parts.size(); ++i) {
     out.faces_cropped += cropped[i];

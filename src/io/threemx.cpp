@@ -4,6 +4,7 @@
 #include "io/threemx.hpp"
 
 #include "io/aoi.hpp"
+#include "io/parallel_parse.hpp"
 
 #include <owt/error.hpp>
 #include <owt/io.hpp>
@@ -496,11 +497,11 @@ Ingested read_3mx(const std::string& path, const IngestParams& params) {
   std::set<std::string> visited;
   std::vector<Part> parts;
   std::vector<std::string> absent;
-  std::map<std::string, std::exception_ptr> errors;  // by file: the first in name order is rethrown
+  io_detail::FirstError<std::string> errors;  // by file: the first in name order is rethrown
 
   auto visit = [&](const Visit& v, tbb::feeder<Visit>& feeder) {
     const std::string file = v.file.string();
-    try {
+    errors.run(file, [&] {
       std::error_code sec;
       fs::file_status st = fs::status(v.file, sec);
       const bool missing = sec == std::errc::no_such_file_or_directory || sec == std::errc::not_a_directory;
@@ -545,17 +546,14 @@ Ingested read_3mx(const std::string& path, const IngestParams& params) {
         parts.push_back(std::move(part));
       }
       for (Visit& c : children) feeder.add(std::move(c));
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(mutex);
-      errors.emplace(file, std::current_exception());
-    }
+    });
   };
 
   const int threads = params.threads > 0 ? params.threads : tbb::this_task_arena::max_concurrency();
   tbb::task_arena arena(threads);
   std::vector<Visit> roots{{layer.root_file, layer_file.string() + ": root"}};
   arena.execute([&] { tbb::parallel_for_each(roots.begin(), roots.end(), visit); });
-  if (!errors.empty()) std::rethrow_exception(errors.begin()->second);
+  errors.rethrow_first();
 
   std::sort(parts.begin(), parts.end(), [](const Part& a, const Part& b) { return a.key < b.key; });
   std::sort(absent.begin(), absent.end());

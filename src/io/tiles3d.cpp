@@ -15,6 +15,7 @@
 //   volume: the centre of the contents' bounding box. A tileset whose centre is not near the
 //   Earth's surface is not in ECEF: kept in its own coordinates, no georeference.
 #include "io/gltf_common.hpp"
+#include "io/parallel_parse.hpp"
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include <owt/log.hpp>
@@ -268,31 +269,20 @@ Ingested read_3dtiles(const std::string& path, const IngestParams& params) {
   const std::size_t n = leaves.size();
   std::vector<TriangleSoup> parts(n);
   std::vector<std::vector<std::string>> warns(n);
-  std::vector<std::exception_ptr> errors(n);
-  Progress progress("ingest tiles", n);
   const int threads = params.threads > 0 ? params.threads : tbb::this_task_arena::max_concurrency();
   tbb::task_arena arena(threads);
-  arena.execute([&] {
-    tbb::parallel_for(std::size_t(0), n, [&](std::size_t i) {
-      try {
-        const std::string bytes = read_file_bytes(leaves[i].file);
-        TileContent c = parse_tile_content(bytes, leaves[i].file, fs::path(leaves[i].file).parent_path().string(), &warns[i]);
-        for (Vec3& p : c.soup.positions) {
-          p = transform_point(leaves[i].transform, p + c.rtc);
-          if (!is_finite(p)) throw InputError(leaves[i].file, "non-finite position after the tile transform");
-        }
-        if (det3(leaves[i].transform) < 0)
-          for (Tri& t : c.soup.triangles) std::swap(t[1], t[2]);
-        parts[i] = std::move(c.soup);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-      progress.advance();
-    }, tbb::simple_partitioner());
+  // On failure: the error of the first failing content in traversal order.
+  io_detail::parallel_parse(arena, n, "ingest tiles", [&](std::size_t i) {
+    const std::string bytes = read_file_bytes(leaves[i].file);
+    TileContent c = parse_tile_content(bytes, leaves[i].file, fs::path(leaves[i].file).parent_path().string(), &warns[i]);
+    for (Vec3& p : c.soup.positions) {
+      p = transform_point(leaves[i].transform, p + c.rtc);
+      if (!is_finite(p)) throw InputError(leaves[i].file, "non-finite position after the tile transform");
+    }
+    if (det3(leaves[i].transform) < 0)
+      for (Tri& t : c.soup.triangles) std::swap(t[1], t[2]);
+    parts[i] = std::move(c.soup);
   });
-  progress.done();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);  // the first failing content in traversal order
 
   Ingested out;
   out.kind = "3dtiles";

@@ -158,6 +158,34 @@ TEST(RoofDriven, RegularizeSnapsNoisyRectangleAndDropsJog) {
   EXPECT_TRUE(owt::lod_detail::ring_is_simple(reg));
 }
 
+TEST(RoofDriven, RegularizeCutsCornersThatLandFarFromTheOutline) {
+  // A traced outline (0.25 m raster, shifted to the origin) of a shed in the real Maptaphut 3MX
+  // capture, with the parameters and dominant direction the roof-driven path used on it: two of
+  // its regularised lines meet 1.7 m from the outline, which put a model corner outside the
+  // building's box.
+  const Ring2 raw{{19.750, 0.000}, {24.250, 0.250}, {22.250, 1.000}, {22.250, 2.750}, {23.750, 6.750},
+                  {16.500, 6.750}, {16.500, 7.250}, {16.000, 7.250}, {15.500, 6.500}, {11.000, 6.500},
+                  {9.500, 6.750},  {9.500, 7.250},  {9.000, 7.250},  {8.500, 6.500},  {0.000, 6.750},
+                  {0.250, 6.000},  {1.500, 5.500},  {2.750, 5.500}};
+  const double theta = 1.2670857545953036;
+  owt::lod_detail::RegularizeParams prm;
+  prm.inset = 0.125;
+  auto farthest = [&](const Ring2& r) {
+    double m = 0;
+    for (const P2& p : r) m = std::max(m, owt::lod_detail::distance_to_ring(raw, p));
+    return m;
+  };
+  owt::lod_detail::RegularizeParams uncut = prm;
+  uncut.max_corner_distance = 1e9;
+  const Ring2 before = owt::lod_detail::regularize_outline(raw, theta, uncut);
+  ASSERT_GT(farthest(before), 1.5);  // the case the cut is for
+  const Ring2 reg = owt::lod_detail::regularize_outline(raw, theta, prm);
+  EXPECT_LT(reg.size(), raw.size());  // still regularised, not the raw outline back
+  EXPECT_LE(farthest(reg), prm.max_corner_distance);
+  EXPECT_TRUE(owt::lod_detail::ring_is_simple(reg));
+  EXPECT_NEAR(owt::lod_detail::ring_area(reg), owt::lod_detail::ring_area(raw), 0.25 * owt::lod_detail::ring_area(raw));
+}
+
 TEST(RoofDriven, TraceOutlineOfAnLShape) {
   owt::lod_detail::Grid g;
   g.cell = 0.25;

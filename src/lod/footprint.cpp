@@ -355,9 +355,27 @@ Ring2 regularize_outline(const Ring2& raw, double theta, const RegularizeParams&
   }
   if (L.size() < 3) return raw;
   const std::size_t n = L.size();
-  Ring2 out(n);
-  for (std::size_t i = 0; i < n; ++i)
-    if (!intersect(L[(i + n - 1) % n], L[i], &out[i])) return raw;
+  Ring2 out;
+  out.reserve(2 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Line &a = L[(i + n - 1) % n], &b = L[i];
+    P2 c;
+    if (intersect(a, b, &c) && distance_to_ring(raw, c) <= prm.max_corner_distance) {
+      out.push_back(c);
+      continue;
+    }
+    // Cut the corner: both lines end at the outline vertex nearest to the two of them.
+    const auto line_dist = [](const Line& l, P2 q) { return std::abs(cross2(l.d, q - l.p)); };
+    std::size_t best = 0;
+    double best_d = INFINITY;
+    for (std::size_t k = 0; k < n0; ++k) {
+      const double d = line_dist(a, raw[k]) + line_dist(b, raw[k]);
+      if (d < best_d) { best_d = d; best = k; }
+    }
+    const P2 q = raw[best], qa = a.p + dot2(q - a.p, a.d) * a.d, qb = b.p + dot2(q - b.p, b.d) * b.d;
+    out.push_back(qa);
+    if (norm2(qb - qa) > 1e-6) out.push_back(qb);
+  }
   const double a0 = ring_area(raw), a1 = ring_area(out);
   if (!(a1 > 0) || std::abs(a1 - a0) > 0.25 * std::abs(a0) || !ring_is_simple(out)) return raw;
   return out;

@@ -50,6 +50,10 @@ struct RegularizeParams {
   /// Every edge moves inward by this (m): a pixel is occupied when any surface sample falls in
   /// it, so a traced outline lies half a pixel outside the surface on average.
   double inset = 0;
+  /// A corner where two consecutive lines meet farther than this (m) from the traced outline
+  /// (lines a few degrees apart meet far away) is cut: the two lines end at the projections of
+  /// the outline vertex nearest to both and a short connecting edge joins them.
+  double max_corner_distance = 0.75;
 };
 
 /// Dominant direction (radians in [0, pi/2)) of a set of weighted directions (angles in
@@ -59,9 +63,10 @@ double dominant_direction(const std::vector<double>& angles, const std::vector<d
 /// Regularises a traced outline: every edge within `snap_angle_deg` of the dominant direction
 /// `theta` (or its perpendicular) is snapped to it; consecutive (near-)parallel edges are merged
 /// when their offset is under `min_edge_length`, else joined by a perpendicular jog; edges
-/// shorter than `min_edge_length` are dropped (neighbours re-intersected). Returns the input
-/// when the result is not a simple polygon or its area differs from the input's by more than
-/// 25 %.
+/// shorter than `min_edge_length` are dropped (neighbours re-intersected); a corner farther than
+/// `max_corner_distance` from the input is replaced by a short connecting edge. Returns the
+/// input when the result is not a simple polygon or its area differs from the input's by more
+/// than 25 %.
 Ring2 regularize_outline(const Ring2& raw, double theta, const RegularizeParams& p);
 
 }  // namespace owt::lod_detail

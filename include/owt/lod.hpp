@@ -84,6 +84,11 @@ struct LodParams {
   /// A building with a face within this distance (m, horizontal) of the mesh's outer boundary
   /// is cut by the edge of the capture: status partial.
   double partial_margin = 0.5;
+  /// Bake rays of a model's texture reach this far (m) both ways along the face normal when the
+  /// texture parameters leave `ray_distance` at its default: a regularised wall or roof lies up
+  /// to about `bbox_tolerance` off the capture's surface (an outline snapped to the dominant
+  /// direction, a curved roof cut into planes), farther than the patch's default reach.
+  double texture_ray_distance = 1.5;
 };
 
 /// Status of a building model. Strings only at the file boundary (report.json, CityJSON).

@@ -103,6 +103,11 @@ nlohmann::json run_parameters_json(const RunParams& p) {
             {"corner_merge_distance", l.corner_merge_distance},
             {"max_corner_shift", l.max_corner_shift},
             {"planarity_tolerance", l.planarity_tolerance},
+            {"stitch", l.stitch},
+            {"roof_driven", l.roof_driven},
+            {"bbox_tolerance", l.bbox_tolerance},
+            {"partial_margin", l.partial_margin},
+            {"texture_ray_distance", l.texture_ray_distance},
             {"fallback", l.fallback}}}};
 }
 

@@ -156,6 +156,8 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
                                     }),
                      res.models.end());
   const std::vector<TriangleSoup> building_surfaces = split_by_face_group(mesh, seg.building, seg.buildings);
+  TextureParams model_texture = texture;
+  if (!(model_texture.ray_distance > 0)) model_texture.ray_distance = params.texture_ray_distance;
   nlohmann::json buildings = nlohmann::json::array();
   std::size_t polygons = 0;
   for (BuildingModel& m : res.models) {
@@ -163,7 +165,7 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
     if (m.status != ModelStatus::failed) {
       try {
         // Texture: an atlas of the model's own faces, baked from the original photo texture.
-        TexturedMesh tm = texture_model(m, source, texture);
+        TexturedMesh tm = texture_model(m, source, model_texture);
         const std::string dir = "buildings/" + std::to_string(m.id);
         write_textured_mesh(tm, fs_parent(out(dir + "/model.obj")), "model", extras_json);
         // Distance of the model to the remeshed surface of this building.

@@ -23,6 +23,7 @@
 #include <cstdlib>
 #include <sstream>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -422,6 +423,73 @@ TEST(Lod, BadInputIsRejected) {
   Scene g;
   g.ground(0, 0, 10, 10, {});
   EXPECT_TRUE(owt::build_models(g.soup, g.seg, {}).empty());
+}
+
+TEST(Lod, EachBadParameterIsNamedInTheError) {
+  Scene s;
+  s.ground(-10, -10, 20, 18, {{0, 0, 10, 8}});
+  s.box(0, 0, 10, 8, 6, 0);
+  using P = owt::LodParams;
+  const double nan = std::nan("");
+  // Every field out of range in turn: the UsageError names that field, the rule and the value.
+  const std::vector<std::pair<std::string, std::function<void(P&)>>> bad = {
+      {"min_run_length", [](P& p) { p.min_run_length = 0; }},
+      {"corner_merge_distance", [](P& p) { p.corner_merge_distance = -0.25; }},
+      {"max_corner_shift", [](P& p) { p.max_corner_shift = 0; }},
+      {"planarity_tolerance", [nan](P& p) { p.planarity_tolerance = nan; }},
+      {"corner_regularization", [](P& p) { p.corner_regularization = -1e-6; }},
+      {"fill_rings", [](P& p) { p.fill_rings = -1; }},
+      {"fill_max_distance", [](P& p) { p.fill_max_distance = -1; }},
+      {"footprint_simplify", [](P& p) { p.footprint_simplify = -0.2; }},
+      {"coplanar_angle_deg", [](P& p) { p.coplanar_angle_deg = -10; }},
+      {"coplanar_distance", [nan](P& p) { p.coplanar_distance = nan; }},
+      {"ground_quantile", [](P& p) { p.ground_quantile = -0.1; }},
+      {"ground_quantile", [](P& p) { p.ground_quantile = 1.5; }},
+      {"vertical_wall_deg", [](P& p) { p.vertical_wall_deg = -1; }},
+      {"footprint_cell", [](P& p) { p.footprint_cell = 0; }},
+      {"footprint_closing", [](P& p) { p.footprint_closing = -0.5; }},
+      {"outline_tolerance", [](P& p) { p.outline_tolerance = -0.3; }},
+      {"min_edge_length", [](P& p) { p.min_edge_length = 0; }},
+      {"label_truncation", [](P& p) { p.label_truncation = -2; }},
+      {"label_smoothness", [](P& p) { p.label_smoothness = -0.2; }},
+      {"roof_part_min_area", [](P& p) { p.roof_part_min_area = -2; }},
+      {"bbox_tolerance", [](P& p) { p.bbox_tolerance = 0; }},
+      {"partial_margin", [](P& p) { p.partial_margin = -0.5; }},
+      {"max_roof_planes", [](P& p) { p.max_roof_planes = 0; }},
+      {"max_lines", [](P& p) { p.max_lines = -1; }},
+  };
+  for (const auto& [field, spoil] : bad) {
+    P p;
+    spoil(p);
+    try {
+      owt::build_models(s.soup, s.seg, p);
+      ADD_FAILURE() << field << ": accepted";
+    } catch (const owt::UsageError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind("lod: " + field + " must be ", 0), 0u) << what;
+      EXPECT_NE(what.find(" (got "), std::string::npos) << what;
+    }
+  }
+  P p;
+  p.ground_quantile = 1.5;
+  try {
+    owt::build_models(s.soup, s.seg, p);
+    ADD_FAILURE() << "ground_quantile 1.5 accepted";
+  } catch (const owt::UsageError& e) {
+    EXPECT_STREQ(e.what(), "lod: ground_quantile must be in [0, 1] (got 1.5)");
+  }
+  // The ends of the ranges that are allowed stay allowed (on a scene without buildings: no work).
+  Scene g;
+  g.ground(0, 0, 10, 10, {});
+  p = {};
+  p.ground_quantile = 1;
+  p.max_roof_planes = 1;
+  p.fill_rings = 0;
+  p.max_lines = 0;
+  p.partial_margin = 0;
+  EXPECT_NO_THROW(owt::build_models(g.soup, g.seg, p));
+  p.ground_quantile = 0;
+  EXPECT_NO_THROW(owt::build_models(g.soup, g.seg, p));
 }
 
 TEST(Lod, WritesCityJson) {

@@ -18,6 +18,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 #include <set>
@@ -479,6 +480,68 @@ TEST(Segment, EmptyMeshAndBadParameters) {
   EXPECT_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, p), owt::UsageError);
   EXPECT_THROW(owt::parse_refine_method("magic"), owt::UsageError);
   EXPECT_EQ(owt::parse_refine_method("binary"), owt::RefineMethod::binary);
+}
+
+TEST(Segment, EachBadParameterIsNamedInTheError) {
+  using P = owt::SegmentParams;
+  const double nan = std::nan("");
+  // Every field out of range in turn: the UsageError names that field, the rule and the value.
+  const std::vector<std::pair<std::string, std::function<void(P&)>>> bad = {
+      {"plane_distance", [](P& p) { p.plane_distance = 0; }},
+      {"plane_distance", [](P& p) { p.plane_distance = INFINITY; }},
+      {"plane_angle_deg", [](P& p) { p.plane_angle_deg = 0; }},
+      {"plane_angle_deg", [](P& p) { p.plane_angle_deg = 90; }},
+      {"ground_height_sigma", [nan](P& p) { p.ground_height_sigma = nan; }},
+      {"min_plane_area", [](P& p) { p.min_plane_area = -1; }},
+      {"wall_max_nz", [](P& p) { p.wall_max_nz = 0; }},
+      {"wall_max_nz", [](P& p) { p.wall_max_nz = 1; }},
+      {"wall_min_height", [](P& p) { p.wall_min_height = -0.5; }},
+      {"ground_smoothness", [](P& p) { p.ground_smoothness = -1; }},
+      {"refine_smoothness", [nan](P& p) { p.refine_smoothness = nan; }},
+      {"convex_eta", [](P& p) { p.convex_eta = 0; }},
+      {"convex_eta", [](P& p) { p.convex_eta = 1.5; }},
+      {"absorb_area", [](P& p) { p.absorb_area = -2; }},
+      {"absorb_distance", [](P& p) { p.absorb_distance = -0.1; }},
+      {"merge_angle_deg", [](P& p) { p.merge_angle_deg = -6; }},
+      {"merge_distance", [](P& p) { p.merge_distance = -0.2; }},
+      {"clutter_max_radius", [](P& p) { p.clutter_max_radius = -1; }},
+      {"clutter_max_area", [](P& p) { p.clutter_max_area = -30; }},
+      {"refine_band", [](P& p) { p.refine_band = -1; }},
+      {"building_min_area", [](P& p) { p.building_min_area = -10; }},
+      {"ground_seed_height", [](P& p) { p.ground_seed_height = 0; }},
+      {"threads", [](P& p) { p.threads = -2; }},
+      {"building_min_roof_area", [](P& p) { p.building_min_roof_area = -4; }},
+      {"capture_edge_margin", [](P& p) { p.capture_edge_margin = -0.5; }},
+  };
+  for (const auto& [field, spoil] : bad) {
+    P p;
+    spoil(p);
+    try {
+      owt::segment_mesh(TriangleSoup{}, nullptr, p);
+      ADD_FAILURE() << field << ": accepted";
+    } catch (const owt::UsageError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind("segment: " + field + " must be ", 0), 0u) << what;
+      EXPECT_NE(what.find(" (got "), std::string::npos) << what;
+    }
+  }
+  P p;
+  p.plane_distance = 0;
+  try {
+    owt::segment_mesh(TriangleSoup{}, nullptr, p);
+    ADD_FAILURE() << "plane_distance 0 accepted";
+  } catch (const owt::UsageError& e) {
+    EXPECT_STREQ(e.what(), "segment: plane_distance must be finite and > 0 (got 0)");
+  }
+  // The ends of the ranges that are allowed stay allowed.
+  p = {};
+  p.convex_eta = 1;
+  p.min_plane_area = 0;
+  p.refine_band = 0;
+  p.threads = 0;
+  p.capture_edge_margin = 0;
+  p.building_min_roof_area = 0;
+  EXPECT_NO_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, p));
 }
 
 const std::string kShared = OWT_SHARED_DATA_DIR;

@@ -11,6 +11,7 @@
 #include <owt/mesh.hpp>
 #include <owt/polygon.hpp>
 
+#include "core/param_check.hpp"
 #include "lod/roof_driven.hpp"
 #include "lod/roof_partition.hpp"
 
@@ -616,19 +617,34 @@ namespace {
 
 using EdgeMap = std::unordered_map<uint64_t, uint32_t>;
 
-/// Throws UsageError when a LodParams value is out of range.
-void check_lod_params(const LodParams& params) {
-  if (!(params.min_run_length > 0) || !(params.corner_merge_distance >= 0) || !(params.max_corner_shift > 0) ||
-      !(params.planarity_tolerance > 0) || !(params.corner_regularization >= 0) || params.fill_rings < 0 ||
-      !(params.fill_max_distance >= 0) || !(params.footprint_simplify >= 0) ||
-      !(params.coplanar_angle_deg >= 0) || !(params.coplanar_distance >= 0) ||
-      !(params.ground_quantile >= 0 && params.ground_quantile <= 1) || !(params.vertical_wall_deg >= 0) ||
-      !(params.footprint_cell > 0) || !(params.footprint_closing >= 0) || !(params.outline_tolerance >= 0) ||
-      !(params.min_edge_length > 0) || !(params.label_truncation > 0) || !(params.label_smoothness >= 0) ||
-      !(params.roof_part_min_area >= 0) || !(params.bbox_tolerance > 0) || !(params.partial_margin >= 0) ||
-      params.max_roof_planes < 1 || params.max_lines < 0)
-    throw UsageError("lod: bad parameters (min_run_length, max_corner_shift, planarity_tolerance > 0; "
-                     "corner_merge_distance, corner_regularization, fill_rings, fill_max_distance, footprint_simplify, coplanar_angle_deg, coplanar_distance, vertical_wall_deg >= 0; ground_quantile in [0, 1]; roof-driven: footprint_cell, min_edge_length, label_truncation, bbox_tolerance > 0, max_roof_planes >= 1)");
+/// Throws UsageError naming the first LodParams field that is out of range.
+void check_lod_params(const LodParams& p) {
+  auto need = [](bool ok, const char* field, const char* rule, auto value) {
+    param_check::require(ok, "lod", field, rule, value);
+  };
+  need(p.min_run_length > 0, "min_run_length", "> 0", p.min_run_length);
+  need(p.corner_merge_distance >= 0, "corner_merge_distance", ">= 0", p.corner_merge_distance);
+  need(p.max_corner_shift > 0, "max_corner_shift", "> 0", p.max_corner_shift);
+  need(p.planarity_tolerance > 0, "planarity_tolerance", "> 0", p.planarity_tolerance);
+  need(p.corner_regularization >= 0, "corner_regularization", ">= 0", p.corner_regularization);
+  need(p.fill_rings >= 0, "fill_rings", ">= 0", p.fill_rings);
+  need(p.fill_max_distance >= 0, "fill_max_distance", ">= 0", p.fill_max_distance);
+  need(p.footprint_simplify >= 0, "footprint_simplify", ">= 0", p.footprint_simplify);
+  need(p.coplanar_angle_deg >= 0, "coplanar_angle_deg", ">= 0", p.coplanar_angle_deg);
+  need(p.coplanar_distance >= 0, "coplanar_distance", ">= 0", p.coplanar_distance);
+  need(p.ground_quantile >= 0 && p.ground_quantile <= 1, "ground_quantile", "in [0, 1]", p.ground_quantile);
+  need(p.vertical_wall_deg >= 0, "vertical_wall_deg", ">= 0", p.vertical_wall_deg);
+  need(p.footprint_cell > 0, "footprint_cell", "> 0", p.footprint_cell);
+  need(p.footprint_closing >= 0, "footprint_closing", ">= 0", p.footprint_closing);
+  need(p.outline_tolerance >= 0, "outline_tolerance", ">= 0", p.outline_tolerance);
+  need(p.min_edge_length > 0, "min_edge_length", "> 0", p.min_edge_length);
+  need(p.label_truncation > 0, "label_truncation", "> 0", p.label_truncation);
+  need(p.label_smoothness >= 0, "label_smoothness", ">= 0", p.label_smoothness);
+  need(p.roof_part_min_area >= 0, "roof_part_min_area", ">= 0", p.roof_part_min_area);
+  need(p.bbox_tolerance > 0, "bbox_tolerance", "> 0", p.bbox_tolerance);
+  need(p.partial_margin >= 0, "partial_margin", ">= 0", p.partial_margin);
+  need(p.max_roof_planes >= 1, "max_roof_planes", ">= 1", p.max_roof_planes);
+  need(p.max_lines >= 0, "max_lines", ">= 0", p.max_lines);
 }
 
 /// Directed edges (edge_key) -> face of every non-ground face and of the ground faces touching one

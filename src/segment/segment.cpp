@@ -2,6 +2,7 @@
 /// deterministic plane region growing, ground min-cut, plane refinement (alpha-expansion or
 /// sequential binary cuts), merging/absorbing segments, curved clutter segments (quadric fit),
 /// building instances, segmented.ply.
+#include "core/param_check.hpp"
 #include "segment/segment_internal.hpp"
 
 #include <owt/error.hpp>
@@ -462,16 +463,33 @@ std::vector<std::array<double, 2>> region_curvatures(const DualGraph& g, const s
   return out;
 }
 
+/// Throws UsageError naming the first SegmentParams field that is out of range.
 void check_params(const SegmentParams& p) {
+  auto need = [](bool ok, const char* field, const char* rule, auto value) {
+    param_check::require(ok, "segment", field, rule, value);
+  };
   auto pos = [](double v) { return v > 0 && std::isfinite(v); };
-  if (!pos(p.plane_distance) || !pos(p.plane_angle_deg) || p.plane_angle_deg >= 90 || !pos(p.ground_height_sigma) ||
-      !(p.min_plane_area >= 0) || !(p.wall_max_nz > 0 && p.wall_max_nz < 1) || !(p.wall_min_height >= 0) ||
-      !(p.ground_smoothness >= 0) || !(p.refine_smoothness >= 0) || !(p.convex_eta > 0 && p.convex_eta <= 1) ||
-      !(p.absorb_area >= 0) || !(p.absorb_distance >= 0) || !(p.merge_angle_deg >= 0) || !(p.merge_distance >= 0) ||
-      !(p.clutter_max_radius >= 0) || !(p.clutter_max_area >= 0) ||
-      p.refine_band < 0 || !(p.building_min_area >= 0) || !(p.ground_seed_height > 0) || p.threads < 0 ||
-      !(p.building_min_roof_area >= 0) || !(p.capture_edge_margin >= 0))
-    throw UsageError("segment: invalid parameters (distances, areas and angles must be positive; angles < 90°; threads >= 0)");
+  need(pos(p.plane_distance), "plane_distance", "finite and > 0", p.plane_distance);
+  need(pos(p.plane_angle_deg) && p.plane_angle_deg < 90, "plane_angle_deg", "in (0, 90)", p.plane_angle_deg);
+  need(pos(p.ground_height_sigma), "ground_height_sigma", "finite and > 0", p.ground_height_sigma);
+  need(p.min_plane_area >= 0, "min_plane_area", ">= 0", p.min_plane_area);
+  need(p.wall_max_nz > 0 && p.wall_max_nz < 1, "wall_max_nz", "in (0, 1)", p.wall_max_nz);
+  need(p.wall_min_height >= 0, "wall_min_height", ">= 0", p.wall_min_height);
+  need(p.ground_smoothness >= 0, "ground_smoothness", ">= 0", p.ground_smoothness);
+  need(p.refine_smoothness >= 0, "refine_smoothness", ">= 0", p.refine_smoothness);
+  need(p.convex_eta > 0 && p.convex_eta <= 1, "convex_eta", "in (0, 1]", p.convex_eta);
+  need(p.absorb_area >= 0, "absorb_area", ">= 0", p.absorb_area);
+  need(p.absorb_distance >= 0, "absorb_distance", ">= 0", p.absorb_distance);
+  need(p.merge_angle_deg >= 0, "merge_angle_deg", ">= 0", p.merge_angle_deg);
+  need(p.merge_distance >= 0, "merge_distance", ">= 0", p.merge_distance);
+  need(p.clutter_max_radius >= 0, "clutter_max_radius", ">= 0", p.clutter_max_radius);
+  need(p.clutter_max_area >= 0, "clutter_max_area", ">= 0", p.clutter_max_area);
+  need(p.refine_band >= 0, "refine_band", ">= 0", p.refine_band);
+  need(p.building_min_area >= 0, "building_min_area", ">= 0", p.building_min_area);
+  need(p.ground_seed_height > 0, "ground_seed_height", "> 0", p.ground_seed_height);
+  need(p.threads >= 0, "threads", ">= 0", p.threads);
+  need(p.building_min_roof_area >= 0, "building_min_roof_area", ">= 0", p.building_min_roof_area);
+  need(p.capture_edge_margin >= 0, "capture_edge_margin", ">= 0", p.capture_edge_margin);
 }
 
 }  // namespace

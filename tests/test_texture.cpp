@@ -621,3 +621,11 @@ TEST(TextureBake, ParallelDilationFillsRingsWithTheMeanOfFilledNeighbours) {
   // 24 around the single seed; 5 x 6 - 2 around the pair (rows 18..22, columns 28..33).
   EXPECT_EQ(filled, 24u + 28u);
 }
+
+TEST(TextureScore, PsnrFromMseIsCappedAt99) {
+  EXPECT_DOUBLE_EQ(owt::psnr_from_mse(0), 99.0);             // exact
+  EXPECT_DOUBLE_EQ(owt::psnr_from_mse(1e-12), 99.0);         // above 99 dB: capped
+  EXPECT_NEAR(owt::psnr_from_mse(255.0 * 255.0), 0.0, 1e-12);  // an error of full scale
+  EXPECT_NEAR(owt::psnr_from_mse(65.025), 30.0, 1e-9);       // 255² / 10³
+  EXPECT_NEAR(owt::psnr_from_mse(1.0), 20 * std::log10(255.0), 1e-9);
+}

@@ -199,6 +199,10 @@ struct TextureScore {
   std::size_t samples = 0;
 };
 
+/// PSNR (dB) of a mean squared colour error on the 8-bit scale: 10 log10(255² / mse), at most
+/// 99 dB; 99 for mse 0 (an exact match). The one conversion of texture_score and the evaluator.
+double psnr_from_mse(double mse);
+
 /// Compares the colour of a textured soup (sample_texture) with a reference colour function at
 /// `count` area-uniform sample points (deterministic). `truth(p, face)` returns RGB in [0,1];
 /// a sample whose textured colour equals `background` exactly counts as not covered.

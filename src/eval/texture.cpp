@@ -57,7 +57,7 @@ struct Acc {
     if (covered) {
       const double mse = se / (3.0 * double(covered));
       s.mae = ae / (3.0 * double(covered));
-      s.psnr = mse > 0 ? std::min(99.0, 10.0 * std::log10(255.0 * 255.0 / mse)) : 99.0;
+      s.psnr = psnr_from_mse(mse);
     }
     return s;
   }

@@ -198,6 +198,10 @@ std::array<float, 3> sample_texture(const TriangleSoup& soup, const std::vector<
   return tex::sample_bilinear(textures[std::size_t(m)], u, v);
 }
 
+double psnr_from_mse(double mse) {
+  return mse > 0 ? std::min(99.0, 10.0 * std::log10(255.0 * 255.0 / mse)) : 99.0;
+}
+
 TextureScore texture_score(const TriangleSoup& textured, const std::vector<Image>& textures,
                            const std::function<std::array<float, 3>(const Vec3&, std::size_t)>& truth,
                            std::size_t count, uint64_t seed, std::array<uint8_t, 3> background) {
@@ -238,7 +242,7 @@ TextureScore texture_score(const TriangleSoup& textured, const std::vector<Image
   if (covered) {
     double mse = se / (3.0 * double(covered));
     score.mae = ae / (3.0 * double(covered));
-    score.psnr = mse > 0 ? 10.0 * std::log10(255.0 * 255.0 / mse) : 99.0;
+    score.psnr = psnr_from_mse(mse);
   }
   return score;
 }

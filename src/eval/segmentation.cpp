@@ -6,6 +6,7 @@
 #include <owt/union_find.hpp>
 #include <owt/eval.hpp>
 
+#include "core/hash.hpp"
 #include "measure/nearest.hpp"
 
 #include <algorithm>
@@ -252,9 +253,8 @@ std::size_t count_planar_regions(const TriangleSoup& soup, double angle_deg, dou
   for (std::size_t f = 0; f < n; ++f) {
     if (!valid[f]) continue;
     for (int k = 0; k < 3; ++k) {
-      uint64_t a = vid[soup.triangles[f][k]], b = vid[soup.triangles[f][(k + 1) % 3]];
-      if (a > b) std::swap(a, b);
-      edges[(a << 32) | b].push_back(f);
+      const uint32_t a = vid[soup.triangles[f][k]], b = vid[soup.triangles[f][(k + 1) % 3]];
+      edges[hash_detail::undirected_edge_key(a, b)].push_back(f);
     }
   }
   for (const auto& [key, faces] : edges)

@@ -11,6 +11,7 @@
 #include <owt/mesh.hpp>
 #include <owt/polygon.hpp>
 
+#include "core/hash.hpp"
 #include "core/param_check.hpp"
 #include "lod/roof_driven.hpp"
 #include "lod/roof_partition.hpp"
@@ -43,7 +44,7 @@ struct Run {
   Vec3 start;  // mesh position of the corner where this run begins
 };
 
-uint64_t edge_key(uint32_t u, uint32_t v) { return (uint64_t(u) << 32) | uint64_t(v); }
+using hash_detail::edge_key;
 
 /// Chains directed edges into closed cycles (edge indices in order). Edges left on open chains
 /// are reported through `open`.

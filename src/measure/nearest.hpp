@@ -4,6 +4,8 @@
 /// and face of each sample from it (closest point + face index, see docs/quality.md).
 #include <owt/soup.hpp>
 
+#include "core/hash.hpp"
+
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -12,14 +14,9 @@
 
 namespace owt::measure_detail {
 
+using hash_detail::mix64;
 /// Counter-based random numbers (SplitMix64 finaliser): the same value in [0, 1) for a
 /// (seed, index, stream) whatever the thread count or the platform's <random>.
-inline uint64_t mix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 inline double unit_random(uint64_t seed, uint64_t index, uint64_t stream) {
   const uint64_t h = mix64(mix64(seed * 0x2545F4914F6CDD1Dull + stream) ^ index);
   return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);

@@ -3,6 +3,7 @@
 #include <owt/union_find.hpp>
 #include <owt/mesh.hpp>
 
+#include "core/hash.hpp"
 #include "remesh/remesh_internal.hpp"
 
 #include <tbb/parallel_for.h>
@@ -36,8 +37,8 @@ ManifoldCheck check_manifold(const TriangleSoup& soup) {
   e.reserve(3 * good.size());
   for (uint32_t f = 0; f < good.size(); ++f)
     for (int k = 0; k < 3; ++k) {
-      uint64_t a = good[f][k], b = good[f][(k + 1) % 3];
-      e.push_back({std::min(a, b) << 32 | std::max(a, b), f, a < b});
+      const uint32_t a = good[f][k], b = good[f][(k + 1) % 3];
+      e.push_back({hash_detail::undirected_edge_key(a, b), f, a < b});
     }
   std::sort(e.begin(), e.end(), [](const E& x, const E& y) { return x.key < y.key; });
   UnionFind<uint32_t> sets(good.size());

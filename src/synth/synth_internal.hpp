@@ -6,6 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../core/hash.hpp"  // relative: bench/ includes this header without src/ on its path
+
 #include <array>
 #include <cstdint>
 #include <string>
@@ -15,13 +17,7 @@ namespace owt::synth {
 
 // ---------------------------------------------------------------- randomness (deterministic)
 
-/// splitmix64 finaliser: a good 64-bit hash.
-inline uint64_t mix64(uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
+using hash_detail::mix64;  // splitmix64 finaliser
 inline uint64_t hash_combine(uint64_t a, uint64_t b) { return mix64(a ^ (mix64(b) + 0x632be59bd9b4e019ULL)); }
 /// Hash of (seed, i, j) mapped to [0, 1).
 inline double hash01(uint64_t seed, int64_t i, int64_t j) {
@@ -33,12 +29,11 @@ inline double hash01(uint64_t seed, int64_t i, int64_t j) {
 class Rng {
  public:
   explicit Rng(uint64_t seed) : s_(mix64(seed ^ 0x5851f42d4c957f2dULL)) {}
+  /// The finaliser of the state before the step (mix64 adds the step itself).
   uint64_t next() {
+    const uint64_t z = mix64(s_);
     s_ += 0x9e3779b97f4a7c15ULL;
-    uint64_t z = s_;
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
+    return z;
   }
   double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0); }
   double uniform(double a, double b) { return a + (b - a) * uniform(); }

@@ -2,6 +2,7 @@
 /// distorts too much (lscm.cpp), normalised to metres, checked for flips / block stretch / page
 /// size and split when needed (large charts before any solve) -> rotated to a small bounding
 /// box -> packed (pack.cpp) -> per-corner UVs with face_material = page.
+#include "core/hash.hpp"
 #include "texture/texture_internal.hpp"
 
 #include <owt/error.hpp>
@@ -137,8 +138,8 @@ UVCheck check_uvs(const std::vector<double>& a3, double s3, std::vector<std::arr
     for (std::size_t i = 0; i < n; ++i) {
       double cu = (uv[3 * i][0] + uv[3 * i + 1][0] + uv[3 * i + 2][0]) / 3.0;
       double cv = (uv[3 * i][1] + uv[3 * i + 1][1] + uv[3 * i + 2][1]) / 3.0;
-      auto q = [&](double x) { return uint64_t(int64_t(std::floor(x * inv)) + (int64_t(1) << 31)) & 0xFFFFFFFFull; };
-      key[i] = {(q(cu) << 32) | q(cv), uint32_t(i)};
+      auto q = [&](double x) { return uint32_t(uint64_t(int64_t(std::floor(x * inv)) + (int64_t(1) << 31))); };
+      key[i] = {hash_detail::pack_pair(q(cu), q(cv)), uint32_t(i)};
     }
     std::sort(key.begin(), key.end());
     for (std::size_t i = 0; i < n;) {

@@ -455,6 +455,7 @@ TEST(Lod, EachBadParameterIsNamedInTheError) {
       {"roof_part_min_area", [](P& p) { p.roof_part_min_area = -2; }},
       {"bbox_tolerance", [](P& p) { p.bbox_tolerance = 0; }},
       {"partial_margin", [](P& p) { p.partial_margin = -0.5; }},
+      {"texture_ray_distance", [](P& p) { p.texture_ray_distance = 0; }},
       {"max_roof_planes", [](P& p) { p.max_roof_planes = 0; }},
       {"max_lines", [](P& p) { p.max_lines = -1; }},
   };

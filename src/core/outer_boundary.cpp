@@ -1,6 +1,8 @@
 /// Faces near the outer boundary loop of a surface (see owt/outer_boundary.hpp).
 #include <owt/outer_boundary.hpp>
 
+#include "hash.hpp"
+
 #include <cmath>
 #include <unordered_map>
 #include <unordered_set>
@@ -9,7 +11,7 @@ namespace owt {
 
 namespace {
 
-uint64_t edge_key(uint32_t u, uint32_t v) { return (uint64_t(u) << 32) | uint64_t(v); }
+using hash_detail::edge_key;
 
 /// The vertices of the boundary loop whose XY box has the largest area.
 std::vector<uint32_t> outer_loop(const TriangleSoup& soup) {

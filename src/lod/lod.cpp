@@ -644,6 +644,7 @@ void check_lod_params(const LodParams& p) {
   need(p.roof_part_min_area >= 0, "roof_part_min_area", ">= 0", p.roof_part_min_area);
   need(p.bbox_tolerance > 0, "bbox_tolerance", "> 0", p.bbox_tolerance);
   need(p.partial_margin >= 0, "partial_margin", ">= 0", p.partial_margin);
+  need(p.texture_ray_distance > 0, "texture_ray_distance", "> 0", p.texture_ray_distance);
   need(p.max_roof_planes >= 1, "max_roof_planes", ">= 1", p.max_roof_planes);
   need(p.max_lines >= 0, "max_lines", ">= 0", p.max_lines);
 }

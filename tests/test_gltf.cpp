@@ -165,6 +165,7 @@ std::string expect_input_error(const std::string& path) {
 TEST(GltfWriter, HelsinkiRoundTripKeepsPositionsUvsAndTextureBytes) {
   TempDir dir;
   const std::string data = std::string(OWT_SHARED_DATA_DIR) + "/helsinki-sum-cc/";
+  if (!std::filesystem::exists(data + "tiny_test_c.ply")) GTEST_SKIP() << "no Helsinki crop in " << data;
   PlyMesh ply = read_ply(data + "tiny_test_c.ply", nullptr);
   const TriangleSoup& s = ply.soup;
   const Vec3 offset{7700.0, 4700.0, 0.0};

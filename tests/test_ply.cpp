@@ -80,6 +80,7 @@ void put_le(std::string& s, T v) {
 }  // namespace
 
 TEST(PlyReader, HelsinkiCropLoadsWithLabelsUvsAndTexture) {
+  if (!fs::exists(helsinki_ply())) GTEST_SKIP() << "no Helsinki crop at " << helsinki_ply();
   std::vector<std::string> warnings;
   PlyMesh m = read_ply(helsinki_ply(), &warnings);
   EXPECT_TRUE(warnings.empty()) << warnings.front();
@@ -171,6 +172,7 @@ TEST(PlyWriter, RejectsFacePropertyOfWrongLength) {
 }
 
 TEST(PlyWriter, CopiesTextureBesideThePly) {
+  if (!fs::exists(helsinki_ply())) GTEST_SKIP() << "no Helsinki crop at " << helsinki_ply();
   TempDir dir;
   PlyMesh src = read_ply(helsinki_ply(), nullptr);
   const auto* label = find_prop(src, "label");
@@ -293,6 +295,7 @@ TEST(PlyReader, PentagonWithPerWedgeTexcoordsIsFanned) {
 }
 
 TEST(PlyReader, SeveralTextureFilesUseTexnumber) {
+  if (!fs::exists(helsinki_ply())) GTEST_SKIP() << "no Helsinki crop at " << helsinki_ply();
   TempDir dir;
   fs::copy_file(std::string(OWT_SHARED_DATA_DIR) + "/helsinki-sum-cc/Tile_+1990_+2690_0.jpg", dir.file("a.jpg"));
   std::string a =

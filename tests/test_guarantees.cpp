@@ -305,6 +305,24 @@ TEST(Guarantees, FolderOutputRefusesNonDirectories) {
   EXPECT_TRUE(is_char_device("/dev/null"));
 }
 
+// `-o out/sample` in a fresh checkout (the README's sample command): a relative output whose
+// parent folder does not exist yet is created under the current directory.
+TEST(Guarantees, RelativeOutputWithMissingParentIsCreated) {
+  TempDir d;
+  const fs::path cwd = fs::current_path();
+  fs::current_path(d.path);
+  try {
+    EXPECT_NO_THROW(owt::check_output_folder("out/sample", false));
+    owt::OutputDir out("out/sample");
+    owt_test::write_bytes(out.path("report.json"), "{}");
+    out.commit();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << e.what();
+  }
+  fs::current_path(cwd);
+  EXPECT_TRUE(fs::is_regular_file(d.path / "out" / "sample" / "report.json"));
+}
+
 TEST(Guarantees, CliOutputOntoDevNullAndFifoIsRefused) {
   TempDir d;
   const std::string obj = d.write("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");

@@ -65,7 +65,11 @@ void check_parent_writable(const fs::path& parent, const std::string& shown) {
   fs::path p = parent;
   std::error_code ec;
   while (!fs::exists(p, ec)) {
-    if (!p.has_parent_path() || p.parent_path() == p) break;
+    if (!p.has_parent_path()) {  // a relative path's first component: its ancestor is "."
+      p = ".";
+      break;
+    }
+    if (p.parent_path() == p) break;
     p = p.parent_path();
   }
   fs::file_status st = fs::status(p, ec);

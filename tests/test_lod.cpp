@@ -459,18 +459,7 @@ TEST(Lod, EachBadParameterIsNamedInTheError) {
       {"max_roof_planes", [](P& p) { p.max_roof_planes = 0; }},
       {"max_lines", [](P& p) { p.max_lines = -1; }},
   };
-  for (const auto& [field, spoil] : bad) {
-    P p;
-    spoil(p);
-    try {
-      owt::build_models(s.soup, s.seg, p);
-      ADD_FAILURE() << field << ": accepted";
-    } catch (const owt::UsageError& e) {
-      const std::string what = e.what();
-      EXPECT_EQ(what.rfind("lod: " + field + " must be ", 0), 0u) << what;
-      EXPECT_NE(what.find(" (got "), std::string::npos) << what;
-    }
-  }
+  owt_test::expect_each_bad_field_named<P>("lod", bad, [&s](const P& p) { owt::build_models(s.soup, s.seg, p); });
   P p;
   p.ground_quantile = 1.5;
   try {

@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_support.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -513,18 +515,7 @@ TEST(Segment, EachBadParameterIsNamedInTheError) {
       {"building_min_roof_area", [](P& p) { p.building_min_roof_area = -4; }},
       {"capture_edge_margin", [](P& p) { p.capture_edge_margin = -0.5; }},
   };
-  for (const auto& [field, spoil] : bad) {
-    P p;
-    spoil(p);
-    try {
-      owt::segment_mesh(TriangleSoup{}, nullptr, p);
-      ADD_FAILURE() << field << ": accepted";
-    } catch (const owt::UsageError& e) {
-      const std::string what = e.what();
-      EXPECT_EQ(what.rfind("segment: " + field + " must be ", 0), 0u) << what;
-      EXPECT_NE(what.find(" (got "), std::string::npos) << what;
-    }
-  }
+  owt_test::expect_each_bad_field_named<P>("segment", bad, [](const P& p) { owt::segment_mesh(TriangleSoup{}, nullptr, p); });
   P p;
   p.plane_distance = 0;
   try {

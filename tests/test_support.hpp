@@ -1,14 +1,20 @@
 #pragma once
-// Helpers shared by the test files: a self-removing temporary folder and whole-file I/O.
+// Helpers shared by the test files: a self-removing temporary folder, whole-file I/O, a command
+// runner and the bad-parameter check of the stages.
+#include <owt/error.hpp>
+
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -80,6 +86,26 @@ inline CommandResult run_command(const std::string& binary, const std::string& a
   r.err = slurp(err_file.string());
   std::filesystem::remove(err_file);
   return r;
+}
+
+/// Parameter checks: each entry of `bad` spoils one field of default parameters; `call(p)` must
+/// throw a UsageError whose message starts with "<stage>: <field> must be " and carries the
+/// value ("(got ...)").
+template <class P, class Call>
+void expect_each_bad_field_named(const std::string& stage,
+                                 const std::vector<std::pair<std::string, std::function<void(P&)>>>& bad, Call call) {
+  for (const auto& [field, spoil] : bad) {
+    P p;
+    spoil(p);
+    try {
+      call(p);
+      ADD_FAILURE() << field << ": accepted";
+    } catch (const owt::UsageError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind(stage + ": " + field + " must be ", 0), 0u) << what;
+      EXPECT_NE(what.find(" (got "), std::string::npos) << what;
+    }
+  }
 }
 
 }  // namespace owt_test

@@ -304,7 +304,6 @@ class Gltf1Reader {
     auto prims = mesh.find("primitives");
     if (prims == mesh.end()) return;
     if (!prims->is_array()) fail("mesh '" + mesh_id + "': primitives is not an array");
-    const bool flip = det3(world) < 0;
     for (std::size_t pi = 0; pi < prims->size(); ++pi) {
       const json& prim = (*prims)[pi];
       const std::string what = "mesh '" + mesh_id + "' primitive " + std::to_string(pi);
@@ -328,48 +327,13 @@ class Gltf1Reader {
       }
       const bool indexed = prim.contains("indices");
       View idx;
-      std::size_t nidx = pos.count;
       if (indexed) {
         idx = accessor(prim["indices"], {"SCALAR"}, what + " indices");
         if (idx.ctype != kUByte && idx.ctype != kUShort && idx.ctype != kUInt) fail(what + ": indices must be unsigned integers");
-        nidx = idx.count;
       }
       const int32_t mat = prim.contains("material") ? material(prim["material"]) : -1;
-      const std::size_t ntri = nidx / 3;
-      if (soup_.triangles.size() + ntri > budget_ || soup_.positions.size() + pos.count > budget_ ||
-          soup_.positions.size() + pos.count > std::numeric_limits<uint32_t>::max())
-        fail("more than " + std::to_string(budget_) + " triangles or vertices after instancing nodes (refused)");
-      const uint32_t base = static_cast<uint32_t>(soup_.positions.size());
-      for (std::size_t i = 0; i < pos.count; ++i) {
-        const double x = pos.get(i, 0), y = pos.get(i, 1), z = pos.get(i, 2);
-        const double gx = world[0] * x + world[4] * y + world[8] * z + world[12];
-        const double gy = world[1] * x + world[5] * y + world[9] * z + world[13];
-        const double gz = world[2] * x + world[6] * y + world[10] * z + world[14];
-        const Vec3 p{gx, -gz, gy};  // glTF Y up -> Z up
-        if (!is_finite(p)) fail(what + ": non-finite (NaN/Inf) position at vertex " + std::to_string(i));
-        soup_.positions.push_back(p);
-      }
-      std::vector<Vec2f> vuv;
-      if (has_uv) {
-        vuv.resize(pos.count);
-        for (std::size_t i = 0; i < pos.count; ++i) {
-          const double u = uv.get(i, 0), v = uv.get(i, 1);
-          if (!std::isfinite(u) || !std::isfinite(v)) fail(what + ": non-finite texture coordinate at vertex " + std::to_string(i));
-          vuv[i] = {static_cast<float>(u), static_cast<float>(1.0 - v)};  // glTF UV origin is top-left
-        }
-      }
-      for (std::size_t t = 0; t < ntri; ++t) {
-        uint64_t c[3];
-        for (int k = 0; k < 3; ++k) {
-          c[k] = indexed ? static_cast<uint64_t>(idx.get(3 * t + k, 0)) : 3 * t + k;
-          if (c[k] >= pos.count)
-            fail(what + ": index " + std::to_string(c[k]) + " out of range (" + std::to_string(pos.count) + " vertices)");
-        }
-        if (flip) std::swap(c[1], c[2]);
-        soup_.triangles.push_back({base + static_cast<uint32_t>(c[0]), base + static_cast<uint32_t>(c[1]), base + static_cast<uint32_t>(c[2])});
-        soup_.face_material.push_back(mat);
-        for (int k = 0; k < 3; ++k) soup_.corner_uvs.push_back(has_uv ? vuv[c[k]] : Vec2f{});
-      }
+      append_primitive(soup_, budget_, world, pos, has_uv ? &uv : nullptr, indexed ? &idx : nullptr, mat, what,
+                       [this](const std::string& problem) { fail(problem); });
     }
   }
 

@@ -309,7 +309,6 @@ class GltfReader {
   void add_mesh(int mesh_index, const Mat4& world) {
     if (static_cast<std::size_t>(mesh_index) >= m_.meshes.size()) fail("mesh index " + std::to_string(mesh_index) + " out of range");
     const tinygltf::Mesh& mesh = m_.meshes[mesh_index];
-    const bool flip = det3(world) < 0;
     for (std::size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
       const tinygltf::Primitive& prim = mesh.primitives[pi];
       const std::string what = "mesh " + std::to_string(mesh_index) + " primitive " + std::to_string(pi);
@@ -343,53 +342,19 @@ class GltfReader {
         any_uv_ = true;
       }
       View idx;
-      std::size_t nidx = pos.count;
       if (is_draco) {
         idx.base = reinterpret_cast<const uint8_t*>(draco.indices.data());
         idx.count = draco.indices.size();
         idx.ctype = kUInt;
         idx.stride = 4;
-        nidx = idx.count;
       } else if (prim.indices >= 0) {
         idx = view(prim.indices, {TINYGLTF_TYPE_SCALAR}, what + " indices");
         if (idx.ctype != kUByte && idx.ctype != kUShort && idx.ctype != kUInt) fail(what + ": indices must be unsigned integers");
         if (idx.base == nullptr && idx.count > 0) fail(what + ": indices accessor without bufferView");
-        nidx = idx.count;
       }
-      std::size_t ntri = nidx / 3;
-      if (soup_.triangles.size() + ntri > budget_ || soup_.positions.size() + pos.count > budget_ ||
-          soup_.positions.size() + pos.count > std::numeric_limits<uint32_t>::max())
-        fail("more than " + std::to_string(budget_) + " triangles or vertices after instancing nodes (refused)");
-      const uint32_t base = static_cast<uint32_t>(soup_.positions.size());
-      soup_.positions.reserve(soup_.positions.size() + pos.count);
-      for (std::size_t i = 0; i < pos.count; ++i) {
-        Vec3 g = transform_point(world, {pos.get(i, 0), pos.get(i, 1), pos.get(i, 2)});
-        Vec3 p{g.x, -g.z, g.y};  // glTF Y up -> local Z up
-        if (!is_finite(p)) fail(what + ": non-finite (NaN/Inf) position at vertex " + std::to_string(i));
-        soup_.positions.push_back(p);
-      }
-      std::vector<Vec2f> vuv;
-      if (has_uv) {
-        vuv.resize(pos.count);
-        for (std::size_t i = 0; i < pos.count; ++i) {
-          double u = uv.get(i, 0), v = uv.get(i, 1);
-          if (!std::isfinite(u) || !std::isfinite(v)) fail(what + ": non-finite texture coordinate at vertex " + std::to_string(i));
-          vuv[i] = {static_cast<float>(u), static_cast<float>(1.0 - v)};
-        }
-      }
-      soup_.triangles.reserve(soup_.triangles.size() + ntri);
-      for (std::size_t t = 0; t < ntri; ++t) {
-        uint64_t c[3];
-        for (int k = 0; k < 3; ++k) {
-          c[k] = (prim.indices >= 0 || is_draco) ? idx.index(3 * t + k) : 3 * t + k;
-          if (c[k] >= pos.count)
-            fail(what + ": index " + std::to_string(c[k]) + " out of range (" + std::to_string(pos.count) + " vertices)");
-        }
-        if (flip) std::swap(c[1], c[2]);
-        soup_.triangles.push_back({base + static_cast<uint32_t>(c[0]), base + static_cast<uint32_t>(c[1]), base + static_cast<uint32_t>(c[2])});
-        soup_.face_material.push_back(mat);
-        for (int k = 0; k < 3; ++k) soup_.corner_uvs.push_back(has_uv ? vuv[c[k]] : Vec2f{});
-      }
+      append_primitive(soup_, budget_, world, pos, has_uv ? &uv : nullptr,
+                       (prim.indices >= 0 || is_draco) ? &idx : nullptr, mat, what,
+                       [this](const std::string& problem) { fail(problem); });
     }
   }
 

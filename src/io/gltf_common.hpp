@@ -1,16 +1,21 @@
 #pragma once
 /// What the glTF 2.0, glTF 1.0 (b3dm) and 3D Tiles readers share (internal to src/io): column-major
 /// 4x4 transforms, accessor component types and a validated accessor view, the instancing budget,
-/// image type sniffing and URI percent-decoding.
+/// appending a primitive to the soup, image type sniffing and URI percent-decoding.
+#include <owt/soup.hpp>
 #include <owt/vec.hpp>
 
 #include <algorithm>
 #include <array>
 #include <cctype>
 #include <cstdint>
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace owt::io_detail {
 
@@ -90,6 +95,52 @@ struct View {
 /// triangles are each capped at max(2^20, 16 x file bytes).
 inline std::size_t instancing_budget(std::size_t file_bytes) {
   return std::max<std::size_t>(std::size_t(1) << 20, 16 * file_bytes);
+}
+
+/// Appends one TRIANGLES primitive to `soup`: its positions moved by `world` and turned from glTF's
+/// Y up to Z up, its texture coordinates (origin moved to the bottom left) when `uv` is given,
+/// and its triangles from `idx` (vertex order when null), wound the other way when `world`
+/// mirrors; every face gets material `mat`. Calls `fail(problem)`, which must throw, when the
+/// soup would outgrow `budget` triangles or vertices, on a non-finite position or coordinate and
+/// on an index out of range; `what` names the primitive in those problems.
+template <class Fail>
+void append_primitive(TriangleSoup& soup, std::size_t budget, const Mat4& world, const View& pos, const View* uv,
+                      const View* idx, int32_t mat, const std::string& what, Fail&& fail) {
+  const std::size_t ntri = (idx ? idx->count : pos.count) / 3;
+  if (soup.triangles.size() + ntri > budget || soup.positions.size() + pos.count > budget ||
+      soup.positions.size() + pos.count > std::numeric_limits<uint32_t>::max())
+    fail("more than " + std::to_string(budget) + " triangles or vertices after instancing nodes (refused)");
+  const bool flip = det3(world) < 0;
+  const uint32_t base = static_cast<uint32_t>(soup.positions.size());
+  soup.positions.reserve(soup.positions.size() + pos.count);
+  for (std::size_t i = 0; i < pos.count; ++i) {
+    const Vec3 g = transform_point(world, {pos.get(i, 0), pos.get(i, 1), pos.get(i, 2)});
+    const Vec3 p{g.x, -g.z, g.y};  // glTF Y up -> local Z up
+    if (!is_finite(p)) fail(what + ": non-finite (NaN/Inf) position at vertex " + std::to_string(i));
+    soup.positions.push_back(p);
+  }
+  std::vector<Vec2f> vuv;
+  if (uv) {
+    vuv.resize(pos.count);
+    for (std::size_t i = 0; i < pos.count; ++i) {
+      const double u = uv->get(i, 0), v = uv->get(i, 1);
+      if (!std::isfinite(u) || !std::isfinite(v)) fail(what + ": non-finite texture coordinate at vertex " + std::to_string(i));
+      vuv[i] = {static_cast<float>(u), static_cast<float>(1.0 - v)};  // glTF UV origin is top-left
+    }
+  }
+  soup.triangles.reserve(soup.triangles.size() + ntri);
+  for (std::size_t t = 0; t < ntri; ++t) {
+    uint64_t c[3];
+    for (int k = 0; k < 3; ++k) {
+      c[k] = idx ? idx->index(3 * t + k) : 3 * t + k;
+      if (c[k] >= pos.count)
+        fail(what + ": index " + std::to_string(c[k]) + " out of range (" + std::to_string(pos.count) + " vertices)");
+    }
+    if (flip) std::swap(c[1], c[2]);
+    soup.triangles.push_back({base + static_cast<uint32_t>(c[0]), base + static_cast<uint32_t>(c[1]), base + static_cast<uint32_t>(c[2])});
+    soup.face_material.push_back(mat);
+    for (int k = 0; k < 3; ++k) soup.corner_uvs.push_back(uv ? vuv[c[k]] : Vec2f{});
+  }
 }
 
 /// "image/png" or "image/jpeg" from the leading bytes; empty for anything else.

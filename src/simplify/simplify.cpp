@@ -196,8 +196,6 @@ class LazyDecimater {
 
   /// Whether a new face (new_[i] over the vertices new_vh_[i]) crosses a face outside v0's ring.
   bool crosses_other_faces(const CollapseInfo& ci) {
-    ring_.clear();
-    for (auto f : m_.vf_range(ci.v0)) ring_.push_back(f);
     for (std::size_t i = 0; i < new_.size(); ++i) {
       const auto& t = new_[i];
       simplify_detail::Vec lo, hi;
@@ -210,7 +208,8 @@ class LazyDecimater {
       grid_->for_each_near(lo, hi, [&](uint32_t gi) {
         if (hit) return;
         const FH g{int(gi)};
-        if (std::find(ring_.begin(), ring_.end(), g) != ring_.end()) return;
+        // v0's ring: the two faces the collapse deletes and the ones it moves (kept_, from bounds_ok)
+        if (g == ci.fl || g == ci.fr || std::find(kept_.begin(), kept_.end(), g) != kept_.end()) return;
         std::array<simplify_detail::Vec, 3> b;
         std::array<VH, 3> gv;
         int k = 0;
@@ -454,7 +453,7 @@ class LazyDecimater {
  private:
   std::vector<std::array<Point, 3>> old_, new_, tri_;
   std::vector<std::array<VH, 3>> new_vh_;
-  std::vector<FH> kept_, faces_, ring_;
+  std::vector<FH> kept_, faces_;
   std::vector<std::array<int, 2>> shared_;
   std::unique_ptr<simplify_detail::FaceGrid> grid_;
   Points tmp_;

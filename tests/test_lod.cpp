@@ -11,6 +11,7 @@
 #include <owt/polygon.hpp>
 #include <owt/remesh.hpp>
 #include <owt/segment.hpp>
+#include <owt/simplify.hpp>
 #include <owt/synth.hpp>
 #include <owt/texture.hpp>
 
@@ -29,6 +30,7 @@
 #include <optional>
 #include <random>
 
+#include "lod/region_cycles.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -711,3 +713,85 @@ TEST(Lod, IssueTargetsOnEasyInsetCrop) {
   expect_issue6_targets(dir.path.string(), std::array<double, 4>{18, 32, 79, 60}, 1);
 }
 
+
+// A box house: roof 0 (up), walls 1..4 facing +x, +y, -x, -y, ground -1. Wall 1's cycle lost wall
+// 2 and wall 2's lost wall 1 (a hole along their shared crease), so each jumps between roof and
+// ground, which meet in no point. The roof's and the footprint's cycles saw corners (0 1 2) and
+// (-1 1 2): the lost neighbour goes back, and only there. Wall 4 and -1 also satisfy "both
+// corners seen" for wall 1, but wall 1 already has those corners.
+TEST(StitchCycles, LostNeighbourAtAHoleAlongACreaseIsPutBack) {
+  using owt::lod_detail::RegionCycle;
+  const auto normal = [](int r) {
+    switch (r) {
+      case 1: return Vec3{1, 0, 0};
+      case 2: return Vec3{0, 1, 0};
+      case 3: return Vec3{-1, 0, 0};
+      case 4: return Vec3{0, -1, 0};
+      default: return Vec3{0, 0, 1};  // roof 0 and ground -1
+    }
+  };
+  const auto cycle = [](int region, std::vector<int> labels) {
+    RegionCycle c;
+    c.region = region;
+    c.labels = labels;
+    c.starts.assign(labels.size(), Vec3{0, 0, 0});
+    c.inferred.assign(labels.size(), 0);
+    return c;
+  };
+  std::vector<RegionCycle> cycles = {
+      cycle(0, {1, 2, 3, 4}),    cycle(-1, {4, 3, 2, 1}), cycle(1, {-1, 0, 4}),  // lost 2 between -1 and 0
+      cycle(2, {-1, 3, 0}),      // lost 1 between 0 and -1
+      cycle(3, {-1, 4, 0, 2}),   cycle(4, {-1, 1, 0, 3})};
+  const std::vector<RegionCycle> before = cycles;
+  EXPECT_EQ(owt::lod_detail::insert_lost_neighbours(cycles, normal, 0.1), 2);
+  EXPECT_EQ(cycles[2].labels, (std::vector<int>{-1, 2, 0, 4}));
+  EXPECT_EQ(cycles[2].inferred, (std::vector<char>{0, 1, 1, 0}));
+  // The corner before run 0 was the degenerate one: the new run comes first.
+  EXPECT_EQ(cycles[3].labels, (std::vector<int>{1, -1, 3, 0}));
+  EXPECT_EQ(cycles[3].inferred, (std::vector<char>{1, 1, 0, 0}));
+  EXPECT_EQ(cycles[3].starts.size(), 4u);
+  for (int i : {0, 1, 4, 5}) EXPECT_EQ(cycles[i].labels, before[i].labels) << "cycle " << i;
+
+  // With the roof's and the footprint's evidence gone nothing qualifies: the cycles stay as they are.
+  std::vector<RegionCycle> blind = {before[2], before[3]};
+  EXPECT_EQ(owt::lod_detail::insert_lost_neighbours(blind, normal, 0.1), 0);
+  EXPECT_EQ(blind[0].labels, before[2].labels);
+  EXPECT_EQ(blind[1].labels, before[3].labels);
+  // min_sine 0 turns the repair off.
+  std::vector<RegionCycle> off = before;
+  EXPECT_EQ(owt::lod_detail::insert_lost_neighbours(off, normal, 0.0), 0);
+}
+
+// The bundled sample at the defaults (0.05 m voxel, simplified to half a voxel, estimated bare
+// earth), as the README's run does it: the simplified mesh has holes along the building's
+// vertical creases (the single-sided remesh gates cells there), so two walls' cycles lose each
+// other; the building must still be stitched (not the roof-driven or prism fallback), with its
+// 8 true polygons, within 3.5 cm of the true solid. Measured: stitched, 8 polygons, Hausdorff 0.030 m.
+TEST(Lod, SimplifiedSampleAtTheDefaultsIsStitched) {
+  const std::string dir = std::string(OWT_DATA_DIR) + "/samples/tiny-1";
+  if (!std::filesystem::exists(dir + "/truth/truth.json")) GTEST_SKIP() << "no " << dir;
+  owt::RemeshParams rp;
+  rp.threads = 2;
+  const owt::TriangleSoup source = owt::read_input(dir + "/production").soup;
+  const owt::SurfaceMesh dense = owt::remesh(source, rp).mesh;
+  owt::SimplifyParams sp;
+  sp.voxel_size = rp.voxel_size;
+  sp.threads = 2;
+  const owt::TriangleSoup mesh = owt::soup_from_mesh(owt::simplify(dense, sp).mesh);
+  owt::SegmentParams segp;
+  segp.threads = 2;
+  const owt::Segmentation seg = owt::segment_mesh(mesh, nullptr, segp);
+  const auto models = owt::build_models(mesh, seg, {});
+  ASSERT_EQ(models.size(), 1u);
+  const owt::BuildingModel& m = models[0];
+  EXPECT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::stitched) << m.reason;
+  const owt::Truth truth = owt::read_truth(dir + "/truth");
+  ASSERT_EQ(truth.buildings.size(), 1u);
+  EXPECT_EQ(m.polygons.size(), truth.buildings[0].faces.size());
+  expect_valid_solid(m);
+  const owt::SymmetricDistance d = owt::symmetric_distance(m.solid, owt::true_building_solid(truth.buildings[0]));
+  std::cout << "[lod] simplified sample: " << owt::to_string(m.method) << ", " << m.polygons.size()
+            << " polygons, Hausdorff " << d.both.max << " m, rms " << d.both.rms << " m\n";
+  EXPECT_LT(d.both.max, 0.035);
+}

@@ -43,6 +43,11 @@ struct LodParams {
   double corner_merge_distance = 0.25;
   /// A corner solved from its planes may move at most this far (m) from where the mesh has it.
   double max_corner_shift = 2.0;
+  /// Three planes whose unit normals' triple product is below this meet in no point (ground and
+  /// a flat roof, two parallel walls): such a corner in a region's cycle means the cycle lost a
+  /// neighbour to a mesh gap, and the neighbour the other cycles saw there is put back
+  /// (docs/lod.md, "Stitching"); in [0, 1), 0 = off. 0.1 is about 6 degrees.
+  double degenerate_corner_sine = 0.1;
   /// Every model polygon must be planar within this (m).
   double planarity_tolerance = 0.01;
   /// Weight of the pull towards the mesh position in the corner least squares (keeps

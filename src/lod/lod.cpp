@@ -13,6 +13,7 @@
 
 #include "core/hash.hpp"
 #include "core/param_check.hpp"
+#include "lod/region_cycles.hpp"
 #include "lod/roof_driven.hpp"
 #include "lod/roof_partition.hpp"
 
@@ -286,16 +287,18 @@ struct CornerTable {
   std::vector<std::array<int, 3>> key;
   std::vector<Vec3> sum;
   std::vector<int> count;
-  /// The id of the corner of regions a, b2, c (made on first use); adds p to its mesh position.
-  int corner(int a, int b2, int c, const Vec3& p) {
+  /// The id of the corner of regions a, b2, c (made on first use); adds p to its mesh position
+  /// when `seen` (an inferred corner has none of its own).
+  int corner(int a, int b2, int c, const Vec3& p, bool seen = true) {
     std::array<int, 3> k{a, b2, c};
     std::sort(k.begin(), k.end());
     auto [it, inserted] = id.emplace(k, int(key.size()));
     if (inserted) {
       key.push_back(k);
-      sum.push_back(p);
-      count.push_back(1);
-    } else {
+      sum.push_back(Vec3{0, 0, 0});
+      count.push_back(0);
+    }
+    if (seen) {
       sum[it->second] += p;
       ++count[it->second];
     }
@@ -328,38 +331,50 @@ std::string outer_runs(const std::vector<DEdge>& edges, const char* what, int id
   return {};
 }
 
-/// One corner polygon per segment with at least 3 runs and the footprint polygon (reversed,
-/// region kGround) of building b, with the region of each polygon. Returns an error text.
-std::string region_polygons(const std::map<int, std::vector<DEdge>>& seg_edges, const std::vector<DEdge>& outline,
-                            const std::vector<Plane>& planes, int b, const std::vector<Vec3>& pos,
-                            const LodParams& prm, CornerTable& corners, std::vector<std::vector<int>>& polys,
-                            std::vector<int>& poly_region) {
+/// The reduced cycle of every segment with at least 3 runs and the footprint cycle (region
+/// kGround) of building b. Returns an error text.
+std::string region_cycles(const std::map<int, std::vector<DEdge>>& seg_edges, const std::vector<DEdge>& outline,
+                          const std::vector<Plane>& planes, int b, const std::vector<Vec3>& pos, const LodParams& prm,
+                          std::vector<lod_detail::RegionCycle>& cycles) {
+  const auto add = [&](int region, const std::vector<Run>& runs) {
+    lod_detail::RegionCycle cy;
+    cy.region = region;
+    for (const Run& r : runs) {
+      cy.labels.push_back(r.label);
+      cy.starts.push_back(r.start);
+    }
+    cy.inferred.assign(runs.size(), 0);
+    cycles.push_back(std::move(cy));
+  };
   for (const auto& [s, edges] : seg_edges) {
     std::vector<Run> runs;
     std::string err = outer_runs(edges, "segment", s, normalized(planes[s].n), pos, prm.min_run_length, &runs);
     if (!err.empty()) return err;
     if (runs.size() < 3) continue;  // a sliver: its neighbours' short runs were dropped too
-    std::vector<int> poly;
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      const Run& prev = runs[(i + runs.size() - 1) % runs.size()];
-      poly.push_back(corners.corner(s, prev.label, runs[i].label, runs[i].start));
-    }
-    polys.push_back(std::move(poly));
-    poly_region.push_back(s);
+    add(s, runs);
   }
   std::vector<Run> runs;
   std::string err = outer_runs(outline, "outline of building", b, Vec3{0, 0, 1}, pos, prm.min_run_length, &runs);
   if (!err.empty()) return err;
   if (runs.size() < 3) return "outline has fewer than 3 wall runs";
-  std::vector<int> poly;
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    const Run& prev = runs[(i + runs.size() - 1) % runs.size()];
-    poly.push_back(corners.corner(kGround, prev.label, runs[i].label, runs[i].start));
-  }
-  std::reverse(poly.begin(), poly.end());
-  polys.push_back(std::move(poly));
-  poly_region.push_back(kGround);
+  add(kGround, runs);
   return {};
+}
+
+/// One corner polygon per cycle (the footprint's reversed, so that it faces down), with the
+/// region of each polygon. Inferred corners add no mesh position (the cycles that saw them did).
+void region_polygons(const std::vector<lod_detail::RegionCycle>& cycles, CornerTable& corners,
+                     std::vector<std::vector<int>>& polys, std::vector<int>& poly_region) {
+  for (const lod_detail::RegionCycle& cy : cycles) {
+    const std::size_t n = cy.labels.size();
+    std::vector<int> poly;
+    for (std::size_t i = 0; i < n; ++i)
+      poly.push_back(corners.corner(cy.region, cy.labels[(i + n - 1) % n], cy.labels[i], cy.starts[i],
+                                    !cy.inferred[i]));
+    if (cy.region == kGround) std::reverse(poly.begin(), poly.end());
+    polys.push_back(std::move(poly));
+    poly_region.push_back(cy.region);
+  }
 }
 
 /// The plane of region r as a unit-normal equation (the ground: z = ground_z).
@@ -454,11 +469,15 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
   if (seg_edges.empty()) return "no planar segments";
   if (outline.empty()) return "no outline against the ground";
 
+  std::vector<lod_detail::RegionCycle> cycles;
+  std::string err = region_cycles(seg_edges, outline, planes, b, soup.positions, prm, cycles);
+  if (!err.empty()) return err;
+  lod_detail::insert_lost_neighbours(
+      cycles, [&](int r) { return region_plane(planes, *ground_z, r).n; }, prm.degenerate_corner_sine);
   CornerTable corners;
   std::vector<std::vector<int>> polys;
   std::vector<int> poly_region;
-  std::string err = region_polygons(seg_edges, outline, planes, b, soup.positions, prm, corners, polys, poly_region);
-  if (!err.empty()) return err;
+  region_polygons(cycles, corners, polys, poly_region);
 
   UnionFind<int> uf(corners.key.size());
   std::vector<Vec3> final_pos;
@@ -626,6 +645,8 @@ void check_lod_params(const LodParams& p) {
   need(p.min_run_length > 0, "min_run_length", "> 0", p.min_run_length);
   need(p.corner_merge_distance >= 0, "corner_merge_distance", ">= 0", p.corner_merge_distance);
   need(p.max_corner_shift > 0, "max_corner_shift", "> 0", p.max_corner_shift);
+  need(p.degenerate_corner_sine >= 0 && p.degenerate_corner_sine < 1, "degenerate_corner_sine", "in [0, 1)",
+       p.degenerate_corner_sine);
   need(p.planarity_tolerance > 0, "planarity_tolerance", "> 0", p.planarity_tolerance);
   need(p.corner_regularization >= 0, "corner_regularization", ">= 0", p.corner_regularization);
   need(p.fill_rings >= 0, "fill_rings", ">= 0", p.fill_rings);
@@ -1058,3 +1079,4 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
 }
 
 }  // namespace owt
+

@@ -105,9 +105,9 @@ int main(int argc, char** argv) {
   owt::EvalParams eval_params;
   std::string eval_result, eval_out;
   eval->add_option("result", eval_result, "remeshed/segmented .ply, mesh file, or run output folder")->required();
-  eval->add_option("--truth", eval_params.truth_dir, "inset folder (with truth/truth.json)")->required();
-  eval->add_option("--what", eval_params.what, "remesh | segment | lod | texture | auto")
-      ->check(CLI::IsMember({"remesh", "segment", "lod", "texture", "auto"}));
+  eval->add_option("--truth", eval_params.truth_dir, "inset folder (with truth/truth.json) or a hand-made reference .geojson")->required();
+  eval->add_option("--what", eval_params.what, "remesh | segment | lod | texture | reference | auto")
+      ->check(CLI::IsMember({"remesh", "segment", "lod", "texture", "reference", "auto"}));
   eval->add_option("--samples-per-m2", eval_params.distance.samples_per_m2, "distance sample density");
   eval->add_option("-o,--output", eval_out, "also write the JSON to this file");
   add_common(eval, common);

@@ -29,9 +29,11 @@ struct SegmentationParams {
 };
 
 struct EvalParams {
-  std::string truth_dir;      ///< folder holding truth/truth.json (or the truth folder itself)
+  std::string truth_dir;      ///< folder holding truth/truth.json (or the truth folder itself), or a
+                              ///< hand-made reference .geojson (owt/reference.hpp)
   /// "remesh", "segment", "lod", "texture" (a retextured mesh, or the textured.obj of a run
-  /// folder: remesh measures + texture), or "auto" (from the result, see docs/quality.md)
+  /// folder: remesh measures + texture), "reference" (a run folder against a hand-made
+  /// reference), or "auto" (from the result and the truth, see docs/quality.md)
   std::string what = "auto";
   DistanceParams distance;
   SegmentationParams segmentation;  ///< (extension) ground / plane segmentation tolerances

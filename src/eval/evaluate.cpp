@@ -6,6 +6,7 @@
 #include <owt/synth.hpp>
 #include <owt/texture.hpp>
 #include <owt/io.hpp>
+#include <owt/reference.hpp>
 
 #include "measure/nearest.hpp"
 
@@ -319,10 +320,18 @@ bool is_textured(const TriangleSoup& soup) {
 
 nlohmann::json evaluate(const std::string& result_path, const EvalParams& params) {
   const std::string& what = params.what;
-  if (what != "auto" && what != "remesh" && what != "segment" && what != "lod" && what != "texture")
-    throw UsageError("eval: unknown measure set '" + what + "' (use auto, remesh, segment, lod or texture)");
+  if (what != "auto" && what != "remesh" && what != "segment" && what != "lod" && what != "texture" &&
+      what != "reference")
+    throw UsageError("eval: unknown measure set '" + what + "' (use auto, remesh, segment, lod, texture or reference)");
   std::error_code ec;
   if (!fs::exists(result_path, ec)) throw InputError(result_path, "no such file or directory");
+  // A hand-made real-data reference (data/real/<sample>/reference.geojson) instead of a truth.
+  const bool reference = what == "reference" || (what == "auto" && lower_ext(params.truth_dir) == ".geojson");
+  if (reference) {
+    if (!fs::is_directory(result_path, ec))
+      throw UsageError("eval: a reference needs a run output folder, got the file " + result_path);
+    return evaluate_against_reference(result_path, params.truth_dir);
+  }
   const Truth truth = read_truth(params.truth_dir);
   const bool is_dir = fs::is_directory(result_path, ec);
   nlohmann::json out;

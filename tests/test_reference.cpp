@@ -1,0 +1,171 @@
+// Real data against a hand-made reference (owt/reference.hpp): the matching on footprints with
+// known answers, the reader's refusals, and the Chongqing capture against data/real/chongqing.
+#include <owt/error.hpp>
+#include <owt/reference.hpp>
+#include <owt/run.hpp>
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "test_support.hpp"
+
+namespace {
+
+using owt::ReferenceBuilding;
+using owt::ReferenceMatch;
+using owt::TriangleSoup;
+using owt::Vec3;
+
+// A flat square roof [x0, x1] x [y0, y1] at height z as two triangles of instance b.
+void add_roof(TriangleSoup& s, std::vector<int32_t>& building, int b, double x0, double y0, double x1, double y1,
+              double z = 5) {
+  const uint32_t o = uint32_t(s.positions.size());
+  s.positions.push_back({x0, y0, z});
+  s.positions.push_back({x1, y0, z});
+  s.positions.push_back({x1, y1, z});
+  s.positions.push_back({x0, y1, z});
+  s.triangles.push_back({o, o + 1, o + 2});
+  s.triangles.push_back({o, o + 2, o + 3});
+  building.push_back(b);
+  building.push_back(b);
+}
+
+ReferenceBuilding square(const std::string& id, double x0, double y0, double x1, double y1) {
+  ReferenceBuilding r;
+  r.id = id;
+  r.footprint = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
+  return r;
+}
+
+}  // namespace
+
+// Five reference squares of 10 x 10 m and six instances: one found, two merged into one
+// instance, one split between two, one touched by a 20 % sliver only (missed), and an instance
+// where the reference has nothing. A vertical wall face adds no footprint.
+TEST(Reference, FootprintMatchingOnKnownScenes) {
+  TriangleSoup s;
+  std::vector<int32_t> b;
+  add_roof(s, b, 0, 0, 0, 10, 10);
+  {  // a wall of instance 0 along x = 10: projects to a line
+    const uint32_t o = uint32_t(s.positions.size());
+    s.positions.push_back({10, 0, 0});
+    s.positions.push_back({10, 10, 0});
+    s.positions.push_back({10, 10, 5});
+    s.triangles.push_back({o, o + 1, o + 2});
+    b.push_back(0);
+  }
+  add_roof(s, b, 1, 20, 0, 42, 10);
+  add_roof(s, b, 2, 50, 0, 54.5, 10);  // 45 % each: neither finds it alone
+  add_roof(s, b, 3, 55.5, 0, 60, 10);
+  add_roof(s, b, 4, 70, 0, 72, 10);
+  add_roof(s, b, 5, 100, 0, 110, 10);
+  s.triangles.push_back({0, 1, 2});  // a ground face (no instance)
+  b.push_back(-1);
+  const std::vector<ReferenceBuilding> ref = {square("found", 0, 0, 10, 10), square("left", 20, 0, 30, 10),
+                                              square("right", 32, 0, 42, 10), square("split", 50, 0, 60, 10),
+                                              square("missed", 70, 0, 80, 10)};
+  owt::ReferenceMatchParams p;
+  const auto cells = owt::instance_footprints(s, b, p.cell);
+  ASSERT_EQ(cells.size(), 6u);
+  EXPECT_NEAR(double(cells[0].size()) * p.cell * p.cell, 100.0, 1.0);  // the wall adds nothing
+  const owt::ReferenceComparison c = owt::compare_with_reference(ref, cells, p);
+  ASSERT_EQ(c.buildings.size(), 5u);
+  EXPECT_EQ(c.buildings[0].match, ReferenceMatch::found);
+  EXPECT_EQ(c.buildings[0].instance, 0);
+  EXPECT_NEAR(c.buildings[0].area, 100.0, 1.0);
+  EXPECT_NEAR(c.buildings[0].best_share, 1.0, 0.01);
+  EXPECT_EQ(c.buildings[1].match, ReferenceMatch::merged);
+  EXPECT_EQ(c.buildings[2].match, ReferenceMatch::merged);
+  EXPECT_EQ(c.buildings[1].instance, 1);
+  EXPECT_EQ(c.buildings[3].match, ReferenceMatch::split);
+  EXPECT_EQ(c.buildings[3].instances, (std::vector<int>{2, 3}));
+  EXPECT_EQ(c.buildings[4].match, ReferenceMatch::missed);
+  EXPECT_EQ(c.buildings[4].instances, (std::vector<int>{4}));
+  EXPECT_NEAR(c.buildings[4].best_share, 0.2, 0.03);
+  ASSERT_EQ(c.instances.size(), 6u);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(c.instances[std::size_t(i)].in_reference) << i;
+  EXPECT_FALSE(c.instances[5].in_reference);
+  EXPECT_NEAR(c.instances[1].inside_share, 200.0 / 220.0, 0.02);  // the 2 m gap between "left" and "right"
+
+  owt::ReferenceMatchParams bad;
+  bad.found_share = 0;
+  EXPECT_THROW(owt::compare_with_reference(ref, cells, bad), owt::UsageError);
+}
+
+TEST(Reference, BadReferenceFilesAreRefusedNamingTheFile) {
+  owt_test::TempDir dir;
+  const std::string poly = R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,0]]]})";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"not json", "the reference is {"},
+      {"no features", R"({"type":"FeatureCollection","features":[]})"},
+      {"not a collection", R"({"type":"Feature"})"},
+      {"no id", R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{},"geometry":)" + poly + "}]}"},
+      {"two ids",
+       R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"a"},"geometry":)" + poly +
+           R"(},{"type":"Feature","properties":{"id":"a"},"geometry":)" + poly + "}]}"},
+      {"two points",
+       R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"a"},"geometry":{"type":"Polygon","coordinates":[[[0,0],[1,0],[0,0]]]}}]})"},
+      {"a point geometry",
+       R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"a"},"geometry":{"type":"Point","coordinates":[0,0]}}]})"},
+      {"a string coordinate",
+       R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"a"},"geometry":{"type":"Polygon","coordinates":[[[0,0],["x",0],[1,1]]]}}]})"},
+      {"whole not a bool",
+       R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"a","whole":"yes"},"geometry":)" + poly + "}]}"}};
+  for (const auto& [what, text] : cases) {
+    const std::string path = dir.write(what + ".geojson", text);
+    try {
+      owt::read_reference(path);
+      ADD_FAILURE() << what << ": accepted";
+    } catch (const owt::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << what << ": " << e.what();
+    }
+  }
+  const std::string good = dir.write(
+      "good.geojson",
+      R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"a","roof":"flat","whole":false},"geometry":)" +
+          poly + "}]}");
+  const auto ref = owt::read_reference(good);
+  ASSERT_EQ(ref.size(), 1u);
+  EXPECT_EQ(ref[0].footprint.size(), 3u);  // the closing point dropped
+  EXPECT_FALSE(ref[0].whole);
+  EXPECT_EQ(ref[0].roof, "flat");
+}
+
+// The Chongqing capture (Cesium 3D Tiles) cropped to the hand-made reference's buildings E, F
+// and G (data/real/chongqing/reference.geojson, drawn on a top view of the capture), through the
+// library run at a 0.1 m voxel. Measured: F found (one instance covering 55 % of it: its east
+// side is under tree crowns), ok, roof-driven, source faces -> model RMS 0.07 m; E (a small shed
+// in a walled yard) and G (a 3 x 6 m blue roof) missed; no instance outside the reference.
+TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
+  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-chongqing-3dtiles/Scene";
+  const std::string reference = std::string(OWT_DATA_DIR) + "/real/chongqing/reference.geojson";
+  if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  owt_test::TempDir dir;
+  owt::RunParams p;
+  p.input = scene;
+  p.output_dir = (dir.path / "out").string();
+  p.ingest.aoi = std::array<double, 4>{50, 25, 86, 58};
+  p.remesh.voxel_size = 0.1;
+  p.threads = 2;
+  owt::run_pipeline(p);
+  const nlohmann::json j = owt::evaluate_against_reference(p.output_dir, reference);
+  const nlohmann::json& s = j["summary"];
+  EXPECT_EQ(s["reference_buildings"], 3);  // E, F, G lie in the crop; the other six are outside it
+  EXPECT_EQ(s["outside_the_run"].size(), 6u);
+  EXPECT_TRUE(s["instances_not_in_reference"].empty()) << s.dump();
+  bool seen_f = false;
+  for (const auto& b : j["buildings"]) {
+    if (b["id"] != "F") continue;
+    seen_f = true;
+    EXPECT_EQ(b["match"], "found") << b.dump();
+    EXPECT_EQ(b.value("status", std::string()), "ok") << b.dump();
+    ASSERT_TRUE(b.contains("source_to_model")) << b.dump();
+    EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.15);
+  }
+  EXPECT_TRUE(seen_f);
+}

@@ -1,6 +1,10 @@
 // Real data against a hand-made reference (owt/reference.hpp): the matching on footprints with
 // known answers, the reader's refusals, and the Chongqing capture against data/real/chongqing.
 #include <owt/error.hpp>
+#include <owt/io.hpp>
+#include <owt/remesh.hpp>
+#include <owt/segment.hpp>
+#include <owt/simplify.hpp>
 #include <owt/reference.hpp>
 #include <owt/run.hpp>
 
@@ -9,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <string>
 #include <vector>
 
@@ -168,4 +173,52 @@ TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
     EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.15);
   }
   EXPECT_TRUE(seen_f);
+}
+
+// The white halls of the Maptaphut north-west block (3MX), remeshed at 0.1 m and simplified as
+// `run` does, against the hand-made reference (data/real/maptaphut/reference.geojson). On the
+// simplified surface the halls' roofs and walls are separate segmented pieces: the underside of
+// their eaves is small curved patches that the clutter test drops. Bridged across at most
+// SegmentParams::building_gap (1 m) of such surface they are found (as one instance: the two
+// halls adjoin); with the gap 0 they were missed (the block's run before the bridge).
+TEST(Reference, MaptaphutHallsAreFoundAcrossTheirEaveGaps) {
+  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-maptaphut-3mx/Scene/Production_1.3mx";
+  const std::string reference = std::string(OWT_DATA_DIR) + "/real/maptaphut/reference.geojson";
+  if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  owt::IngestParams ip;
+  ip.aoi = std::array<double, 4>{-168, 205, -100, 278};  // the block, as docs/real-data.md runs it
+  ip.threads = 2;
+  owt::RemeshParams rp;
+  rp.voxel_size = 0.1;
+  rp.threads = 2;
+  owt::SimplifyParams smp;
+  smp.voxel_size = rp.voxel_size;
+  smp.threads = 2;
+  const TriangleSoup mesh =
+      owt::soup_from_mesh(owt::simplify(owt::remesh(owt::read_input(scene, ip).soup, rp).mesh, smp).mesh);
+  const std::vector<ReferenceBuilding> ref = owt::read_reference(reference);
+  const auto share_of = [&](const owt::ReferenceComparison& c, const std::string& id) {
+    for (std::size_t r = 0; r < ref.size(); ++r)
+      if (ref[r].id == id) return c.buildings[r];
+    ADD_FAILURE() << "no " << id << " in the reference";
+    return owt::ReferenceBuildingMatch{};
+  };
+  for (double gap : {1.0, 0.0}) {
+    owt::SegmentParams sp;
+    sp.threads = 2;
+    sp.building_gap = gap;
+    const owt::Segmentation seg = owt::segment_mesh(mesh, nullptr, sp);
+    const owt::ReferenceComparison c =
+        owt::compare_with_reference(ref, owt::instance_footprints(mesh, seg.building, 0.25));
+    for (const char* id : {"white-hall-north", "white-hall-south"}) {
+      const owt::ReferenceBuildingMatch m = share_of(c, id);
+      if (gap > 0) {
+        EXPECT_GE(m.best_share, 0.8) << id;
+        EXPECT_TRUE(m.match == ReferenceMatch::found || m.match == ReferenceMatch::merged) << id;
+      } else {  // measured: missed (share 0); printed, not asserted: a better simplification may close the gap
+        std::cout << "[reference] " << id << " without the bridge: " << owt::to_string(m.match) << ", share "
+                  << m.best_share << "\n";
+      }
+    }
+  }
 }

@@ -103,6 +103,11 @@ struct SegmentParams {
   double building_min_area = 10.0;  ///< planar area (m²) of a building instance
   double building_min_height = 2.5; ///< top above the bare earth (m) of a building instance
   double building_wall_height = 2.0; ///< an instance needs a wall segment at least this tall (m)
+  /// Segmented parts joined by at most this much unsegmented non-ground surface (m, centroid to
+  /// centroid) are one instance: the underside of an eave or a rounded corner that the clutter
+  /// test dropped separates a hall's roof from its walls (docs/segment.md). 0 = only connected
+  /// segmented faces.
+  double building_gap = 1.0;
   /// An instance needs a roof segment (|n.z| >= wall_max_nz) of at least this area (m²): a drone
   /// sees every roof, while the side of a tree crown, a rock face or a retaining wall in a slope
   /// passes as a wall alone (docs/segment.md, docs/real-data.md). Instances with a face within

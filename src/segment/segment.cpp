@@ -484,6 +484,7 @@ void check_params(const SegmentParams& p) {
   need(p.merge_distance >= 0, "merge_distance", ">= 0", p.merge_distance);
   need(p.clutter_max_radius >= 0, "clutter_max_radius", ">= 0", p.clutter_max_radius);
   need(p.clutter_max_area >= 0, "clutter_max_area", ">= 0", p.clutter_max_area);
+  need(p.building_gap >= 0, "building_gap", ">= 0", p.building_gap);
   need(p.refine_band >= 0, "refine_band", ">= 0", p.refine_band);
   need(p.building_min_area >= 0, "building_min_area", ">= 0", p.building_min_area);
   need(p.ground_seed_height > 0, "ground_seed_height", "> 0", p.ground_seed_height);
@@ -654,37 +655,109 @@ std::size_t drop_curved_clutter(const DualGraph& g, const SegmentParams& P, std:
   return dropped;
 }
 
-/// Building instances: connected groups of segmented faces with enough area, height above bare
-/// earth, a wall and a roof (or a face at the capture's edge, `at_edge`). Writes the instance per
-/// face to `bld` (-1 none), unsegments the faces of rejected groups and returns the number of
-/// instances.
-int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEarth& bare_earth,
-                       const std::vector<Region>& regions, const std::vector<uint8_t>& at_edge,
-                       std::vector<int32_t>& seg, std::vector<int32_t>& bld) {
-  std::fill(bld.begin(), bld.end(), -1);
+/// Pieces: connected groups of segmented faces (piece id per face, -1 unsegmented).
+int32_t segmented_pieces(const DualGraph& g, const std::vector<int32_t>& seg, std::vector<int32_t>& piece) {
+  piece.assign(g.n, -1);
   int32_t next = 0;
   std::vector<uint32_t> comp;
   for (std::size_t f0 = 0; f0 < g.n; ++f0) {
-    if (seg[f0] < 0 || bld[f0] != -1) continue;
+    if (seg[f0] < 0 || piece[f0] != -1) continue;
     comp.assign(1, uint32_t(f0));
-    bld[f0] = -2;
-    double area = 0, top = -INFINITY;
-    bool has_wall = false, has_roof = P.building_min_roof_area <= 0;
-    for (std::size_t qi = 0; qi < comp.size(); ++qi) {
-      uint32_t f = comp[qi];
-      area += g.area[f];
-      const Region& r = regions[seg[f]];
-      if (std::fabs(r.n.z) < P.wall_max_nz && r.zmax - r.zmin >= P.building_wall_height) has_wall = true;
-      if ((std::fabs(r.n.z) >= P.wall_max_nz && r.a >= P.building_min_roof_area) || at_edge[f]) has_roof = true;
-      top = std::max(top, double(g.zhi[f]) - bare_earth.height(g.cen[f].x, g.cen[f].y));
+    piece[f0] = next;
+    for (std::size_t qi = 0; qi < comp.size(); ++qi)
       for (int k = 0; k < 3; ++k) {
-        int32_t o = g.nb[f][k];
-        if (o >= 0 && seg[o] >= 0 && bld[o] == -1) { bld[o] = -2; comp.push_back(uint32_t(o)); }
+        const int32_t o = g.nb[comp[qi]][k];
+        if (o >= 0 && seg[o] >= 0 && piece[o] == -1) { piece[o] = next; comp.push_back(uint32_t(o)); }
+      }
+    ++next;
+  }
+  return next;
+}
+
+/// Unites the pieces that unsegmented non-ground faces join within `gap` metres (centroid to
+/// centroid): a multi-source Dijkstra from every segmented face over the unsegmented ones; two
+/// fronts of different pieces that meet with d1 + step + d2 <= gap are one building.
+void bridge_pieces(const DualGraph& g, const std::vector<uint8_t>& nonground, const std::vector<int32_t>& piece,
+                   double gap, UnionFind& groups) {
+  if (!(gap > 0)) return;
+  std::vector<float> dist(g.n, INFINITY);
+  std::vector<int32_t> owner(piece.begin(), piece.end());
+  using Item = std::pair<float, uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  for (std::size_t f = 0; f < g.n; ++f)
+    if (piece[f] >= 0) {
+      dist[f] = 0;
+      // Only the rim of a piece can reach outside it.
+      for (int k = 0; k < 3; ++k) {
+        const int32_t o = g.nb[f][k];
+        if (o >= 0 && piece[o] < 0 && nonground[o]) { queue.push({0.0f, uint32_t(f)}); break; }
       }
     }
-    bool ok = area >= P.building_min_area && top >= P.building_min_height && has_wall && has_roof;
-    for (uint32_t f : comp) { bld[f] = ok ? next : -1; if (!ok) seg[f] = -1; }
-    if (ok) ++next;
+  while (!queue.empty()) {
+    const auto [d, f] = queue.top();
+    queue.pop();
+    if (d > dist[f]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int32_t o = g.nb[f][k];
+      if (o < 0 || !nonground[o]) continue;
+      const float step = float(norm(g.cen[o] - g.cen[f]));
+      if (owner[o] >= 0 && owner[o] != owner[f]) {
+        if (double(d) + step + double(dist[o]) <= gap) groups.unite(owner[f], owner[o]);
+        continue;
+      }
+      if (piece[o] >= 0) continue;
+      const float nd = d + step;
+      if (nd < dist[o] && double(nd) <= gap) {
+        dist[o] = nd;
+        owner[o] = owner[f];
+        queue.push({nd, uint32_t(o)});
+      }
+    }
+  }
+}
+
+/// Building instances: groups of segmented faces — connected, or joined by at most
+/// `building_gap` of unsegmented non-ground surface (an eave's underside or a rounded corner the
+/// clutter test dropped) — with enough area, height above bare earth, a wall and a roof (or a
+/// face at the capture's edge, `at_edge`). Writes the instance per face to `bld` (-1 none),
+/// unsegments the faces of rejected groups and returns the number of instances.
+int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEarth& bare_earth,
+                       const std::vector<Region>& regions, const std::vector<uint8_t>& at_edge,
+                       const std::vector<uint8_t>& nonground, std::vector<int32_t>& seg, std::vector<int32_t>& bld) {
+  std::vector<int32_t> piece;
+  const int32_t np = segmented_pieces(g, seg, piece);
+  UnionFind groups(static_cast<std::size_t>(np));
+  bridge_pieces(g, nonground, piece, P.building_gap, groups);
+  struct Evidence {
+    double area = 0, top = -INFINITY;
+    bool wall = false, roof = false;
+  };
+  std::vector<Evidence> ev(static_cast<std::size_t>(np));
+  for (auto& e : ev) e.roof = P.building_min_roof_area <= 0;
+  for (std::size_t f = 0; f < g.n; ++f) {
+    if (piece[f] < 0) continue;
+    Evidence& e = ev[std::size_t(groups.find(piece[f]))];
+    e.area += g.area[f];
+    const Region& r = regions[seg[f]];
+    if (std::fabs(r.n.z) < P.wall_max_nz && r.zmax - r.zmin >= P.building_wall_height) e.wall = true;
+    if ((std::fabs(r.n.z) >= P.wall_max_nz && r.a >= P.building_min_roof_area) || at_edge[f]) e.roof = true;
+    e.top = std::max(e.top, double(g.zhi[f]) - bare_earth.height(g.cen[f].x, g.cen[f].y));
+  }
+  // Instance ids in order of each group's first face.
+  std::vector<int32_t> id(static_cast<std::size_t>(np), -2);
+  int32_t next = 0;
+  std::fill(bld.begin(), bld.end(), -1);
+  for (std::size_t f = 0; f < g.n; ++f) {
+    if (piece[f] < 0) continue;
+    const int32_t root = groups.find(piece[f]);
+    int32_t& gid = id[std::size_t(root)];
+    if (gid == -2) {
+      const Evidence& e = ev[std::size_t(root)];
+      const bool ok = e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof;
+      gid = ok ? next++ : -1;
+    }
+    bld[f] = gid;
+    if (gid < 0) seg[f] = -1;
   }
   return next;
 }
@@ -782,7 +855,7 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
                                            ? faces_near_outer_boundary(soup, P.capture_edge_margin)
                                            : std::vector<uint8_t>(n, 0);
   t0 = Clock::now();
-  find_instances(g, P, S.bare_earth, regions, at_edge, seg, bld);
+  find_instances(g, P, S.bare_earth, regions, at_edge, nonground, seg, bld);
   rebuild_regions(g, seg, regions);
   S.seconds_instances = since(t0);
 
@@ -794,7 +867,7 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   }
   S.seconds_refine = since(t0);
   t0 = Clock::now();
-  S.buildings = std::size_t(find_instances(g, P, S.bare_earth, regions, at_edge, seg, bld));
+  S.buildings = std::size_t(find_instances(g, P, S.bare_earth, regions, at_edge, nonground, seg, bld));
   rebuild_regions(g, seg, regions);
   S.seconds_instances += since(t0);
 

@@ -109,6 +109,9 @@ TEST(Reference, BadReferenceFilesAreRefusedNamingTheFile) {
       {"not json", "the reference is {"},
       {"no features", R"({"type":"FeatureCollection","features":[]})"},
       {"not a collection", R"({"type":"Feature"})"},
+      {"a numeric type", R"({"type":5,"features":[]})"},
+      {"a numeric geometry type",
+       R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"a"},"geometry":{"type":1,"coordinates":[]}}]})"},
       {"no id", R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{},"geometry":)" + poly + "}]}"},
       {"two ids",
        R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"id":"a"},"geometry":)" + poly +

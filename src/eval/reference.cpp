@@ -65,6 +65,12 @@ std::size_t common_cells(const std::vector<int64_t>& a, const std::vector<int64_
   return n;
 }
 
+/// The string member `key` of a JSON object, or "" when it is absent or not a string.
+std::string string_member(const nlohmann::json& obj, const char* key) {
+  if (!obj.is_object() || !obj.contains(key) || !obj[key].is_string()) return {};
+  return obj[key].get<std::string>();
+}
+
 double finite_number(const nlohmann::json& v, const std::string& file, const std::string& what) {
   if (!v.is_number() || !std::isfinite(v.get<double>())) throw InputError(file, what + ": coordinates must be finite numbers");
   return v.get<double>();
@@ -76,7 +82,7 @@ std::vector<ReferenceBuilding> read_reference(const std::string& path) {
   const std::string text = read_file_bytes(path);
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) throw InputError(path, "not a JSON object");
-  if (j.value("type", std::string()) != "FeatureCollection" || !j.contains("features") || !j["features"].is_array())
+  if (string_member(j, "type") != "FeatureCollection" || !j.contains("features") || !j["features"].is_array())
     throw InputError(path, "not a GeoJSON FeatureCollection with a features array");
   if (j["features"].empty()) throw InputError(path, "the reference has no features");
   std::vector<ReferenceBuilding> out;
@@ -99,7 +105,7 @@ std::vector<ReferenceBuilding> read_reference(const std::string& path) {
     }
     if (pr.contains("note") && pr["note"].is_string()) b.note = pr["note"].get<std::string>();
     const nlohmann::json* g = f.contains("geometry") ? &f["geometry"] : nullptr;
-    if (!g || !g->is_object() || g->value("type", std::string()) != "Polygon" || !g->contains("coordinates") ||
+    if (!g || !g->is_object() || string_member(*g, "type") != "Polygon" || !g->contains("coordinates") ||
         !(*g)["coordinates"].is_array() || (*g)["coordinates"].empty() || !(*g)["coordinates"][0].is_array())
       throw InputError(path, "building " + b.id + " has no Polygon geometry");
     for (const nlohmann::json& p : (*g)["coordinates"][0]) {
@@ -296,9 +302,9 @@ nlohmann::json evaluate_against_reference(const std::string& run_dir, const std:
       auto it = models.find(m.instance);
       if (it != models.end()) {
         const nlohmann::json& mo = it->second;
-        const std::string status = mo.value("status", std::string());
+        const std::string status = string_member(mo, "status");
         jb["status"] = status;
-        jb["method"] = mo.value("method", std::string());
+        jb["method"] = string_member(mo, "method");
         if (mo.contains("distance_to_remeshed")) jb["model_to_source"] = mo["distance_to_remeshed"];
         if (mo.contains("distance_from_remeshed")) jb["source_to_model"] = mo["distance_from_remeshed"];
         if (m.match == ReferenceMatch::found && rb.whole && status == "ok") {

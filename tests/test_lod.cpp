@@ -162,7 +162,7 @@ void expect_valid_solid(const owt::BuildingModel& m) {
   EXPECT_EQ(owt::validate_model(m), "");
 }
 
-std::size_t count_type(const owt::BuildingModel& m, const std::string& t) {
+std::size_t count_type(const owt::BuildingModel& m, owt::SurfaceType t) {
   return std::size_t(std::count(m.polygon_types.begin(), m.polygon_types.end(), t));
 }
 
@@ -180,9 +180,9 @@ TEST(Lod, BoxOnFlatGround) {
   EXPECT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
   EXPECT_EQ(m.id, 0);
   EXPECT_EQ(m.polygons.size(), 6u);
-  EXPECT_EQ(count_type(m, "WallSurface"), 4u);
-  EXPECT_EQ(count_type(m, "RoofSurface"), 1u);
-  EXPECT_EQ(count_type(m, "GroundSurface"), 1u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::wall), 4u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::roof), 1u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::ground), 1u);
   EXPECT_NEAR(m.volume, 480.0, 480.0 * 0.02);
   const auto truth = box_corners(0, 0, 10, 8, 0, 6);
   for (const auto& poly : m.polygons) {
@@ -194,8 +194,8 @@ TEST(Lod, BoxOnFlatGround) {
   // outward: the roof polygon's normal points up, the ground's down
   for (std::size_t i = 0; i < m.polygons.size(); ++i) {
     const Vec3 n = owt::polygon_normal(m.polygons[i]);
-    if (m.polygon_types[i] == "RoofSurface") EXPECT_GT(n.z, 0);
-    if (m.polygon_types[i] == "GroundSurface") EXPECT_LT(n.z, 0);
+    if (m.polygon_types[i] == owt::SurfaceType::roof) EXPECT_GT(n.z, 0);
+    if (m.polygon_types[i] == owt::SurfaceType::ground) EXPECT_LT(n.z, 0);
   }
 }
 
@@ -209,9 +209,9 @@ TEST(Lod, GableHouse) {
   const auto& m = models[0];
   EXPECT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
   EXPECT_EQ(m.polygons.size(), 7u);
-  EXPECT_EQ(count_type(m, "WallSurface"), 4u);
-  EXPECT_EQ(count_type(m, "RoofSurface"), 2u);
-  EXPECT_EQ(count_type(m, "GroundSurface"), 1u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::wall), 4u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::roof), 2u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::ground), 1u);
   const double truth_volume = 10 * 8 * 5 + 0.5 * 8 * 3 * 10;
   EXPECT_NEAR(m.volume, truth_volume, truth_volume * 0.02);
   std::vector<Vec3> truth = box_corners(0, 0, 10, 8, 0, 5);
@@ -330,9 +330,9 @@ TEST(Lod, BrokenSegmentationFallsBackToPrism) {
   // footprint = the hull of the walls (10 x 8), from the ground seam to a roof height <= 6
   EXPECT_GT(m.volume, 0.6 * 480);
   EXPECT_LT(m.volume, 1.01 * 480);
-  EXPECT_EQ(count_type(m, "GroundSurface"), 1u);
-  EXPECT_EQ(count_type(m, "RoofSurface"), 1u);
-  EXPECT_EQ(count_type(m, "WallSurface"), 4u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::ground), 1u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::roof), 1u);
+  EXPECT_EQ(count_type(m, owt::SurfaceType::wall), 4u);
 
   // Without fallback the same building is reported failed, with its reason.
   owt::LodParams p = no_rd;
@@ -653,7 +653,7 @@ static void expect_issue6_targets(const std::string& dir, const std::optional<st
       const Vec3 n = owt::polygon_normal(m.polygons[i]);
       double pz = -INFINITY;
       for (const Vec3& v : m.polygons[i]) pz = std::max(pz, v.z);
-      if (m.polygon_types[i] == "GroundSurface") {
+      if (m.polygon_types[i] == owt::SurfaceType::ground) {
         ++floors;
         floor_area += 0.5 * owt::norm(n);
       } else if (std::abs(owt::normalized(n).z) > 0.5 && pz < zmin + 1.0) {

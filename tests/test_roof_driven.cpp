@@ -102,7 +102,7 @@ owt::SymmetricDistance model_distance(const owt::TriangleSoup& soup, const Resul
   for (std::size_t f = 0; f < soup.num_faces(); ++f)
     if (r.seg.building[f] == m.id) own.triangles.push_back(soup.triangles[f]);
   for (std::size_t p = 0; p < m.polygons.size(); ++p)
-    if (m.polygon_types[p] != "GroundSurface") owt::triangulate_polygon(m.polygons[p], vis);
+    if (m.polygon_types[p] != owt::SurfaceType::ground) owt::triangulate_polygon(m.polygons[p], vis);
   owt::DistanceParams dp;
   dp.samples_per_m2 = 20;
   const owt::SymmetricDistance d = owt::symmetric_distance(vis, own, dp);
@@ -243,7 +243,7 @@ TEST(RoofDriven, FlatRoofWithRooftopTank) {
   // tank top as its own roof polygon at 8 m
   int tank_tops = 0;
   for (std::size_t p = 0; p < m.polygons.size(); ++p) {
-    if (m.polygon_types[p] != "RoofSurface") continue;
+    if (m.polygon_types[p] != owt::SurfaceType::roof) continue;
     double z = 0;
     for (const Vec3& q : m.polygons[p]) z += q.z / double(m.polygons[p].size());
     if (std::abs(z - 8) < 0.1) ++tank_tops;
@@ -312,7 +312,7 @@ void expect_attached(const owt::TriangleSoup& soup, const Result& r) {
   std::vector<Ring2> fps;
   for (const auto& m : r.models)
     for (std::size_t p = 0; p < m.polygons.size(); ++p)
-      if (m.polygon_types[p] == "GroundSurface") {
+      if (m.polygon_types[p] == owt::SurfaceType::ground) {
         Ring2 q;
         for (const Vec3& c : m.polygons[p]) q.push_back({c.x, c.y});
         fps.push_back(q);
@@ -330,7 +330,7 @@ void expect_attached(const owt::TriangleSoup& soup, const Result& r) {
   bool low = false, high = false;
   for (const auto& m : r.models)
     for (std::size_t p = 0; p < m.polygons.size(); ++p)
-      if (m.polygon_types[p] == "RoofSurface") {
+      if (m.polygon_types[p] == owt::SurfaceType::roof) {
         low |= std::abs(m.polygons[p][0].z - 6) < 0.1;
         high |= std::abs(m.polygons[p][0].z - 9) < 0.1;
       }

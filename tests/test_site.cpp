@@ -311,15 +311,16 @@ TEST(SiteBatch, RerunDoesNoWorkAndLockedSiteIsSkipped) {
   const owt::BatchResult first = owt::run_batch(batch_params(out));
   ASSERT_EQ(first.sites.size(), 2u);
   for (const owt::SiteSummary& s : first.sites) {
-    EXPECT_EQ(s.status, "done") << s.message;
+    EXPECT_EQ(s.status, owt::SiteStatus::done) << s.message;
     EXPECT_EQ(s.tiles_run, s.tiles);
     EXPECT_GE(s.buildings, 1u);
   }
   EXPECT_EQ(first.exit_code, 0);
-  EXPECT_TRUE(fs::exists(out + "/batch.json"));
+  ASSERT_TRUE(fs::exists(out + "/batch.json"));
+  for (const nlohmann::json& site : read_json(out + "/batch.json")["sites"]) EXPECT_EQ(site["status"], "done");
   const owt::BatchResult second = owt::run_batch(batch_params(out));
   for (const owt::SiteSummary& s : second.sites) {
-    EXPECT_EQ(s.status, "unchanged");
+    EXPECT_EQ(s.status, owt::SiteStatus::unchanged);
     EXPECT_EQ(s.tiles_run, 0u);
   }
   // A held lock: that site is skipped and says so.
@@ -327,8 +328,8 @@ TEST(SiteBatch, RerunDoesNoWorkAndLockedSiteIsSkipped) {
     owt::SiteLock held(out + "/site0.lock");
     ASSERT_TRUE(held.held());
     const owt::BatchResult third = owt::run_batch(batch_params(out));
-    EXPECT_EQ(third.sites[0].status, "skipped_locked");
-    EXPECT_EQ(third.sites[1].status, "unchanged");
+    EXPECT_EQ(third.sites[0].status, owt::SiteStatus::skipped_locked);
+    EXPECT_EQ(third.sites[1].status, owt::SiteStatus::unchanged);
     EXPECT_EQ(third.exit_code, 0);
   }
   // A changed parameter redoes the tiles.

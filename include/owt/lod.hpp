@@ -91,6 +91,12 @@ struct LodParams {
   double texture_ray_distance = 1.5;
 };
 
+/// CityGML semantic surface type of a model polygon. Strings only at the file boundary (CityJSON)
+/// and in messages.
+enum class SurfaceType { roof, wall, ground };
+/// "RoofSurface", "WallSurface", "GroundSurface".
+const char* to_cityjson_name(SurfaceType t);
+
 /// Status of a building model. Strings only at the file boundary (report.json, CityJSON).
 enum class ModelStatus {
   ok,        ///< a valid model of the whole building (stitched or roof-driven)
@@ -112,7 +118,7 @@ struct BuildingModel {
   ModelMethod method = ModelMethod::none;
   std::string reason;          ///< why the stitched (and roof-driven) model was rejected / why nothing was built
   std::vector<std::vector<Vec3>> polygons;  ///< planar, outward (counter-clockwise seen from outside)
-  std::vector<std::string> polygon_types;   ///< "RoofSurface", "WallSurface", "GroundSurface"
+  std::vector<SurfaceType> polygon_types;   ///< one per polygon
   TriangleSoup solid;          ///< triangulated polygons, shared corners (closed 2-manifold)
   double volume = 0;           ///< m³
 };

@@ -160,8 +160,19 @@ struct BatchParams {
   double poll_seconds = 2;     ///< slurm: squeue polling interval
 };
 
+/// What batch did with one site. Strings only in batch.json and the log.
+enum class SiteStatus {
+  done,            ///< planned, tiles run, merged
+  skipped_locked,  ///< another batch holds the site's lock
+  failed,          ///< a tile or the merge failed, or the site could not be planned
+  unchanged,       ///< every tile manifest current and the site already merged
+};
+/// "done", "skipped_locked", "failed", "unchanged".
+const char* to_string(SiteStatus s);
+
 struct SiteSummary {
-  std::string site, input, out_dir, status;  ///< status: done, skipped_locked, failed, unchanged
+  std::string site, input, out_dir;
+  SiteStatus status = SiteStatus::failed;
   std::size_t tiles = 0, tiles_run = 0, tiles_skipped = 0, tiles_failed = 0, buildings = 0, failed_buildings = 0;
   double seconds = 0;
   std::string message;

@@ -51,7 +51,7 @@ void write_cityjson(const std::string& path, const std::vector<BuildingModel>& m
     if (m.status != ModelStatus::failed && !m.polygons.empty()) {
       nlohmann::json shell = nlohmann::json::array();
       nlohmann::json values = nlohmann::json::array();
-      std::map<std::string, int> surface_index;
+      std::map<SurfaceType, int> surface_index;
       nlohmann::json surfaces = nlohmann::json::array();
       for (std::size_t i = 0; i < m.polygons.size(); ++i) {
         nlohmann::json ring = nlohmann::json::array();
@@ -66,9 +66,9 @@ void write_cityjson(const std::string& path, const std::vector<BuildingModel>& m
         if (ring.size() > 1 && ring.back() == first) ring.erase(ring.size() - 1);
         if (ring.size() < 3) continue;
         shell.push_back(nlohmann::json::array({ring}));
-        const std::string& type = i < m.polygon_types.size() ? m.polygon_types[i] : std::string("WallSurface");
+        const SurfaceType type = i < m.polygon_types.size() ? m.polygon_types[i] : SurfaceType::wall;
         auto [it, inserted] = surface_index.emplace(type, int(surfaces.size()));
-        if (inserted) surfaces.push_back({{"type", type}});
+        if (inserted) surfaces.push_back({{"type", to_cityjson_name(type)}});
         values.push_back(it->second);
       }
       nlohmann::json geom;

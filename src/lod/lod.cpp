@@ -156,7 +156,7 @@ double signed_volume(const TriangleSoup& s) {
 /// Fills polygons / solid / volume of `m` from corner positions and index polygons; flips the
 /// whole model when it is oriented inward. Returns an error text (empty when triangulated).
 std::string lod_detail::assemble(BuildingModel& m, const std::vector<Vec3>& corners,
-                     const std::vector<std::vector<int>>& polys, const std::vector<std::string>& types) {
+                     const std::vector<std::vector<int>>& polys, const std::vector<SurfaceType>& types) {
   m.polygons.clear();
   m.polygon_types.clear();
   m.solid = TriangleSoup{};
@@ -168,7 +168,7 @@ std::string lod_detail::assemble(BuildingModel& m, const std::vector<Vec3>& corn
     auto tris = triangulate_polygon_indices(poly);
     if (tris.size() + 2 != poly.size()) {
       std::ostringstream os;
-      os << types[i] << " polygon " << i << " (" << poly.size() << " corners) does not triangulate";
+      os << to_cityjson_name(types[i]) << " polygon " << i << " (" << poly.size() << " corners) does not triangulate";
       return os.str();
     }
     for (int c : polys[i])
@@ -417,7 +417,7 @@ std::string place_corners(const CornerTable& corners, const std::vector<Plane>& 
 /// corners dropped) with their CityGML surface types. Returns an error text when the footprint collapses.
 std::string merged_polygons(const std::vector<std::vector<int>>& polys, const std::vector<int>& poly_region,
                             const std::vector<Plane>& planes, UnionFind<int>& uf,
-                            std::vector<std::vector<int>>& merged, std::vector<std::string>& types) {
+                            std::vector<std::vector<int>>& merged, std::vector<SurfaceType>& types) {
   for (std::size_t i = 0; i < polys.size(); ++i) {
     std::vector<int> p;
     for (int c : polys[i]) {
@@ -431,8 +431,8 @@ std::string merged_polygons(const std::vector<std::vector<int>>& polys, const st
     }
     merged.push_back(std::move(p));
     const int r = poly_region[i];
-    types.push_back(r == kGround ? "GroundSurface"
-                                 : (planes[r].type == PlaneType::wall ? "WallSurface" : "RoofSurface"));
+    types.push_back(r == kGround ? SurfaceType::ground
+                                 : (planes[r].type == PlaneType::wall ? SurfaceType::wall : SurfaceType::roof));
   }
   return {};
 }
@@ -465,7 +465,7 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
   err = place_corners(corners, planes, *ground_z, prm, uf, final_pos);
   if (!err.empty()) return err;
   std::vector<std::vector<int>> merged;
-  std::vector<std::string> types;
+  std::vector<SurfaceType> types;
   err = merged_polygons(polys, poly_region, planes, uf, merged, types);
   if (!err.empty()) return err;
   m.status = ModelStatus::ok;
@@ -532,19 +532,19 @@ BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double
   for (const auto& h : hull) corners.push_back({h[0], h[1], z0});
   for (const auto& h : hull) corners.push_back({h[0], h[1], z1});
   std::vector<std::vector<int>> polys;
-  std::vector<std::string> types;
+  std::vector<SurfaceType> types;
   std::vector<int> ground, roof;
   for (int i = n - 1; i >= 0; --i) ground.push_back(i);
   for (int i = 0; i < n; ++i) roof.push_back(n + i);
   polys.push_back(roof);
-  types.push_back("RoofSurface");
+  types.push_back(SurfaceType::roof);
   for (int i = 0; i < n; ++i) {
     const int j = (i + 1) % n;
     polys.push_back({i, j, n + j, n + i});
-    types.push_back("WallSurface");
+    types.push_back(SurfaceType::wall);
   }
   polys.push_back(ground);
-  types.push_back("GroundSurface");
+  types.push_back(SurfaceType::ground);
   std::string err = assemble(m, corners, polys, types);
   if (!err.empty()) {
     m.polygons.clear();
@@ -552,6 +552,15 @@ BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double
     m.solid = TriangleSoup{};
   }
   return m;
+}
+
+const char* to_cityjson_name(SurfaceType t) {
+  switch (t) {
+    case SurfaceType::roof: return "RoofSurface";
+    case SurfaceType::wall: return "WallSurface";
+    case SurfaceType::ground: return "GroundSurface";
+  }
+  return "WallSurface";
 }
 
 const char* to_string(ModelStatus s) {
@@ -598,7 +607,7 @@ std::string validate_model(const BuildingModel& m, const LodParams& params) {
     for (const Vec3& p : poly) worst = std::max(worst, std::abs(dot(p - c, n)));
     if (worst > params.planarity_tolerance) {
       std::ostringstream os;
-      os << m.polygon_types[i] << " polygon " << i << " is not planar (" << worst << " m)";
+      os << to_cityjson_name(m.polygon_types[i]) << " polygon " << i << " is not planar (" << worst << " m)";
       return os.str();
     }
   }

@@ -590,7 +590,7 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     return it->second;
   };
   std::vector<std::vector<int>> polys;
-  std::vector<std::string> types;
+  std::vector<SurfaceType> types;
   std::vector<Line2> wall_line;  // per polygon: the wall's vertical plane (outward normal), c = NaN else
   std::map<uint64_t, int> edge_group;
   for (int gi : alive)
@@ -600,13 +600,13 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     std::vector<int> poly;
     for (int v : rings[gi]) poly.push_back(corner(v, level(v, zof(gi, v))));
     polys.push_back(std::move(poly));
-    types.push_back("RoofSurface");
+    types.push_back(SurfaceType::roof);
   }
   {
     std::vector<int> poly;
     for (auto it = outer.rbegin(); it != outer.rend(); ++it) poly.push_back(corner(*it, level(*it, ground_z)));
     polys.push_back(std::move(poly));
-    types.push_back("GroundSurface");
+    types.push_back(SurfaceType::ground);
   }
   for (int gi : alive) {
     const auto& r = rings[gi];
@@ -628,7 +628,7 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
         if (Llv != Lhv) poly.push_back(corner(v, Llv));
         for (int k = Llv + 1; k < Lhv; ++k) poly.push_back(corner(v, k));
         polys.push_back(std::move(poly));
-        types.push_back("WallSurface");
+        types.push_back(SurfaceType::wall);
         const P2 d = part.vertices[v] - part.vertices[u];
         const double l = norm2(d);
         Line2 wl{d.y / l, -d.x / l, 0};
@@ -645,7 +645,7 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
   }
   wall_line.resize(polys.size(), Line2{0, 0, NAN});
   for (std::size_t i = 0; i < polys.size(); ++i)
-    if (types[i] != "WallSurface") wall_line[i].c = NAN;
+    if (types[i] != SurfaceType::wall) wall_line[i].c = NAN;
   // Walls in one vertical plane that share an edge are one polygon (a gable end under two
   // roof parts, a wall under roof parts split by a line).
   std::map<std::array<long long, 3>, std::vector<std::size_t>> same_line;
@@ -674,7 +674,7 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
   }
   {
     std::vector<std::vector<int>> kp;
-    std::vector<std::string> kt;
+    std::vector<SurfaceType> kt;
     for (std::size_t i = 0; i < polys.size(); ++i)
       if (!polys[i].empty()) { kp.push_back(std::move(polys[i])); kt.push_back(types[i]); }
     polys.swap(kp);

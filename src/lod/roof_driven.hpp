@@ -48,6 +48,6 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
 /// Fills polygons / solid / volume of `m` from corners and index polygons, flipping the model
 /// when it is oriented inward (lod.cpp). Returns an error text (empty when triangulated).
 std::string assemble(BuildingModel& m, const std::vector<Vec3>& corners, const std::vector<std::vector<int>>& polys,
-                     const std::vector<std::string>& types);
+                     const std::vector<SurfaceType>& types);
 
 }  // namespace owt::lod_detail

@@ -177,7 +177,7 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
           // the remeshed surface has nothing.
           TriangleSoup visible;
           for (std::size_t p = 0; p < m.polygons.size(); ++p)
-            if (p >= m.polygon_types.size() || m.polygon_types[p] != "GroundSurface") triangulate_polygon(m.polygons[p], visible);
+            if (p >= m.polygon_types.size() || m.polygon_types[p] != SurfaceType::ground) triangulate_polygon(m.polygons[p], visible);
           SymmetricDistance d = symmetric_distance(visible.triangles.empty() ? m.solid : visible, own, dp);
           b["distance_to_remeshed"] = {{"rms", d.a_to_b.rms}, {"p95", d.a_to_b.p95}, {"max", d.a_to_b.max}};
           // The other way (remeshed surface of the building -> model): what the model misses.

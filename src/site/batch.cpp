@@ -41,10 +41,20 @@ std::vector<std::pair<std::string, std::string>> find_productions(const std::str
   return out;
 }
 
+const char* to_string(SiteStatus s) {
+  switch (s) {
+    case SiteStatus::done: return "done";
+    case SiteStatus::skipped_locked: return "skipped_locked";
+    case SiteStatus::failed: return "failed";
+    case SiteStatus::unchanged: return "unchanged";
+  }
+  return "failed";
+}
+
 nlohmann::json BatchResult::to_json() const {
   nlohmann::json sites_j = nlohmann::json::array();
   for (const SiteSummary& s : sites)
-    sites_j.push_back({{"site", s.site}, {"input", s.input}, {"output", s.out_dir}, {"status", s.status},
+    sites_j.push_back({{"site", s.site}, {"input", s.input}, {"output", s.out_dir}, {"status", to_string(s.status)},
                        {"tiles", s.tiles}, {"tiles_run", s.tiles_run}, {"tiles_skipped", s.tiles_skipped},
                        {"tiles_failed", s.tiles_failed}, {"buildings", s.buildings},
                        {"failed_buildings", s.failed_buildings}, {"seconds", s.seconds}, {"message", s.message},
@@ -57,7 +67,7 @@ namespace {
 std::string summary_line(const SiteSummary& s) {
   char buf[512];
   std::snprintf(buf, sizeof buf, "site %s: %s, %zu tiles (%zu run, %zu unchanged, %zu failed), %zu buildings (%zu failed), %.1f s%s%s",
-                s.site.c_str(), s.status.c_str(), s.tiles, s.tiles_run, s.tiles_skipped, s.tiles_failed, s.buildings,
+                s.site.c_str(), to_string(s.status), s.tiles, s.tiles_run, s.tiles_skipped, s.tiles_failed, s.buildings,
                 s.failed_buildings, s.seconds, s.message.empty() ? "" : ": ", s.message.c_str());
   return buf;
 }
@@ -93,14 +103,14 @@ void process_site(const BatchParams& params, const std::string& name, const std:
   s.tiles_skipped = plan.tiles.size() - todo.size();
   const bool merged = fs::exists(site_dir / "report.json", ec);
   if (todo.empty() && merged) {
-    s.status = "unchanged";
+    s.status = SiteStatus::unchanged;
   } else if (params.scheduler == "slurm") {
     int merge_exit = 1;
     const std::vector<int> codes = run_tiles_slurm(params, site_dir.string(), plan.input, plan_path.string(), todo,
                                                    &s.slurm_array_job, &s.slurm_merge_job, &merge_exit);
     s.tiles_run = todo.size();
     for (int c : codes) s.tiles_failed += c != 0 ? 1 : 0;
-    s.status = s.tiles_failed == 0 && merge_exit == 0 ? "done" : "failed";
+    s.status = s.tiles_failed == 0 && merge_exit == 0 ? SiteStatus::done : SiteStatus::failed;
     if (merge_exit != 0) s.message = "merge did not finish";
   } else {
     // Local: as many tile processes as the memory budget allows, the cores shared among them.
@@ -121,9 +131,9 @@ void process_site(const BatchParams& params, const std::string& name, const std:
       }
     if (s.tiles_failed == 0) {
       merge_site(site_dir.string());
-      s.status = "done";
+      s.status = SiteStatus::done;
     } else {
-      s.status = "failed";
+      s.status = SiteStatus::failed;
       s.message = "not merged: some tiles failed";
     }
   }
@@ -154,13 +164,13 @@ BatchResult run_batch(const BatchParams& params) {
     const auto t0 = std::chrono::steady_clock::now();
     SiteLock lock((fs::path(params.out_root) / (name + ".lock")).string());
     if (!lock.held()) {
-      s.status = "skipped_locked";
+      s.status = SiteStatus::skipped_locked;
       s.message = "another batch holds " + name + ".lock";
     } else {
       try {
         process_site(params, name, input, s);
       } catch (const std::exception& e) {
-        s.status = "failed";
+        s.status = SiteStatus::failed;
         s.message = e.what();
       }
     }
@@ -169,7 +179,7 @@ BatchResult run_batch(const BatchParams& params) {
     result.sites.push_back(s);
   }
   for (const SiteSummary& s : result.sites) {
-    if (s.status == "failed" && s.tiles_failed == 0) result.exit_code = 1;
+    if (s.status == SiteStatus::failed && s.tiles_failed == 0) result.exit_code = 1;
     else if ((s.tiles_failed > 0 || s.failed_buildings > 0) && result.exit_code == 0) result.exit_code = 3;
   }
   write_json_file((fs::path(params.out_root) / "batch.json").string(), result.to_json());

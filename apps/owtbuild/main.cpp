@@ -1,7 +1,7 @@
-// owtbuild: the command-line front end. It parses flags and composes libowt stages; no
-// algorithm lives here. Exit codes: 0 success, 1 bad input or usage (nothing written),
-// 3 some buildings failed (see report.json).
-#include <owt/checks.hpp>
+// owtbuild: the command-line front end. It maps each subcommand's flags to libowt's parameter
+// structs and calls the library; no algorithm or stage composition lives here. Exit codes: 0
+// success, 1 bad input or usage (nothing written), 3 some buildings failed (see report.json).
+#include <owt/commands.hpp>
 #include <owt/diagnose.hpp>
 #include <owt/error.hpp>
 #include <owt/eval.hpp>
@@ -24,13 +24,15 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <optional>
-#include <sstream>
+#include <vector>
 
 namespace {
+
+// --- flags shared by several subcommands ----------------------------------------------------
 
 struct CommonFlags {
   int threads = 0;
@@ -68,6 +70,465 @@ owt::IngestParams ingest_params(const std::string& aoi, int threads) {
   return p;
 }
 
+struct RemeshFlags {
+  owt::RemeshParams params;
+  std::string sign = "plane_vote", band = "exact";
+};
+
+void add_remesh_flags(CLI::App* cmd, RemeshFlags& f) {
+  cmd->add_option("--voxel", f.params.voxel_size, "voxel size in metres (default 0.05)")->check(number_in(1e-4, 1000));
+  cmd->add_option("--sign", f.sign, "sign estimator: plane_vote | winding_number")
+      ->check(CLI::IsMember({"plane_vote", "winding_number"}));
+  cmd->add_option("--band", f.band, "unsigned distance band: exact (default) | openvdb (meshToVolume)")
+      ->check(CLI::IsMember({"exact", "openvdb"}));
+  cmd->add_option("--keep-components-above", f.params.keep_components_above,
+                  "also keep components with more faces than this (default 0: largest only)");
+}
+
+// The remesh parameters of the flags; one memory budget for the grid and everything read.
+owt::RemeshParams remesh_params(const RemeshFlags& f, const CommonFlags& common) {
+  owt::RemeshParams p = f.params;
+  if (!common.max_memory.empty()) p.max_memory_bytes = owt::parse_memory_size(common.max_memory);
+  p.threads = common.threads;
+  p.sign = f.sign == "winding_number" ? owt::SignMethod::winding_number : owt::SignMethod::plane_vote;
+  p.band = f.band == "openvdb" ? owt::BandMethod::openvdb : owt::BandMethod::exact;
+  return p;
+}
+
+struct SegmentFlags {
+  owt::SegmentParams params;
+  std::string bare_earth, refine = "binary";
+};
+
+void add_segment_flags(CLI::App* cmd, SegmentFlags& f) {
+  cmd->add_option("--bare-earth", f.bare_earth, "bare-earth mesh (.obj/.ply) or float GeoTIFF DEM (default: estimated)");
+  cmd->add_option("--refine", f.refine, "plane boundary refinement: binary | alpha | none")
+      ->check(CLI::IsMember({"binary", "alpha", "alpha_expansion", "none"}));
+}
+
+owt::SegmentParams segment_params(const SegmentFlags& f, const CommonFlags& common) {
+  owt::SegmentParams p = f.params;
+  p.threads = common.threads;
+  p.refine = owt::parse_refine_method(f.refine);
+  return p;
+}
+
+void add_texture_flags(CLI::App* cmd, owt::TextureParams& p) {
+  cmd->add_option("--texel", p.texel_size, "texel size in metres (default 0.02)")->check(number_in(1e-4, 100));
+  cmd->add_option("--page-size", p.page_size, "atlas page size in texels (default 4096)")->check(CLI::Range(64, 16384));
+}
+
+owt::TextureParams texture_params(const owt::TextureParams& flags, const CommonFlags& common) {
+  owt::TextureParams p = flags;
+  p.threads = common.threads;
+  return p;
+}
+
+const char* const overwrite_help = "replace a non-empty output folder that is not an earlier owtbuild output";
+
+void add_plan_flags(CLI::App* cmd, owt::PlanParams& p) {
+  cmd->add_option("--tile", p.tile, "processing tile side in metres (default: from the memory budget)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--halo", p.halo, "halo in metres around each tile (default 20; > largest building half-size)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+// --- one flag struct, one set-up and one action per subcommand -----------------------------
+
+struct InfoFlags {
+  std::string input, aoi;
+  bool json = false, no_self_intersections = false;
+};
+
+CLI::App* add_info_command(CLI::App& app, InfoFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("info", "mesh diagnostics of raw input, without repairing it");
+  cmd->add_option("input", f.input, "production folder, metadata.xml, .obj, .ply, .glb/.gltf")->required();
+  cmd->add_flag("--json", f.json, "print one JSON object");
+  cmd->add_option("--aoi", f.aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  cmd->add_flag("--no-self-intersections", f.no_self_intersections, "skip the self-intersection test");
+  add_common(cmd, common);
+  return cmd;
+}
+
+int info_command(const InfoFlags& f, const CommonFlags& common) {
+  owt::Ingested in = owt::read_input(f.input, ingest_params(f.aoi, common.threads));
+  if (!f.json)
+    for (const std::string& w : in.warnings) owt::log_warning(w);
+  owt::InspectParams dp;
+  dp.threads = common.threads;
+  dp.self_intersections = !f.no_self_intersections;
+  const owt::MeshDiagnostics d = owt::inspect(in.soup, dp);
+  if (f.json)
+    std::cout << owt::dump_json(owt::info_to_json(in, d), 1) << std::endl;
+  else
+    std::cout << owt::info_to_text(in, d);
+  return 0;
+}
+
+struct SynthFlags {
+  owt::SynthParams params;
+  std::string output;
+};
+
+CLI::App* add_synth_command(CLI::App& app, SynthFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("synth", "write a synthetic sample inset with its ground truth");
+  cmd->add_option("--seed", f.params.seed, "random seed")->required();
+  cmd->add_option("-o,--output", f.output, "output folder")->required();
+  cmd->add_option("--preset", f.params.preset, "tiny | easy | hard | bench | site")
+      ->check(CLI::IsMember({"tiny", "easy", "hard", "bench", "site"}));
+  cmd->add_option("--size", f.params.size, "site preset: side of the square site in metres (default 120)")
+      ->check(CLI::Range(40.0, 5000.0));
+  add_common(cmd, common);
+  return cmd;
+}
+
+int synth_command(const SynthFlags& f, const CommonFlags& common) {
+  owt::SynthParams p = f.params;
+  p.threads = common.threads;
+  const owt::SynthSummary s = owt::write_synth_inset(f.output, p);
+  owt::log_info("synth: " + std::to_string(s.faces) + " faces in " + std::to_string(s.tiles) + " tiles, " +
+                std::to_string(s.buildings) + " buildings -> " + f.output);
+  return 0;
+}
+
+struct EvalFlags {
+  owt::EvalParams params;
+  std::string result, output;
+};
+
+CLI::App* add_eval_command(CLI::App& app, EvalFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("eval", "quality measures of a result against synth truth (JSON)");
+  cmd->add_option("result", f.result, "remeshed/segmented .ply, mesh file, or run output folder")->required();
+  cmd->add_option("--truth", f.params.truth_dir, "inset folder (with truth/truth.json)")->required();
+  cmd->add_option("--what", f.params.what, "remesh | segment | lod | texture | auto")
+      ->check(CLI::IsMember({"remesh", "segment", "lod", "texture", "auto"}));
+  cmd->add_option("--samples-per-m2", f.params.distance.samples_per_m2, "distance sample density");
+  cmd->add_option("-o,--output", f.output, "also write the JSON to this file");
+  add_common(cmd, common);
+  return cmd;
+}
+
+int eval_command(const EvalFlags& f, const CommonFlags& common) {
+  owt::EvalParams p = f.params;
+  p.distance.threads = common.threads;
+  const nlohmann::json j = owt::evaluate(f.result, p);
+  if (!f.output.empty()) owt::write_json_file(f.output, j);
+  std::cout << owt::dump_json(j, 1) << std::endl;
+  return 0;
+}
+
+struct RemeshCommandFlags {
+  std::string input, output, aoi;
+  RemeshFlags remesh;
+};
+
+CLI::App* add_remesh_command(CLI::App& app, RemeshCommandFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("remesh", "ingest + open-surface voxel remesh + keep the largest component");
+  cmd->add_option("input", f.input, "production folder, metadata.xml or mesh file")->required();
+  cmd->add_option("-o,--output", f.output, "output .ply")->required();
+  add_remesh_flags(cmd, f.remesh);
+  cmd->add_option("--aoi", f.aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  add_common(cmd, common);
+  return cmd;
+}
+
+int remesh_command(const RemeshCommandFlags& f, const CommonFlags& common) {
+  owt::remesh_to_ply(f.input, f.output, ingest_params(f.aoi, common.threads), remesh_params(f.remesh, common));
+  owt::log_info("remesh: wrote " + f.output);
+  return 0;
+}
+
+struct SimplifyFlags {
+  owt::SimplifyParams params;
+  std::string input, output;
+};
+
+CLI::App* add_simplify_command(CLI::App& app, SimplifyFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("simplify", "bounded-error, crease-preserving simplification of a remeshed mesh");
+  cmd->add_option("mesh", f.input, "manifold mesh (e.g. remeshed .ply)")->required();
+  cmd->add_option("-o,--output", f.output, "output .ply")->required();
+  cmd->add_option("--max-error", f.params.max_error,
+                  "largest both-way distance to the input in metres (default: half the voxel, 0.025)")
+      ->check(CLI::NonNegativeNumber);
+  add_common(cmd, common);
+  return cmd;
+}
+
+int simplify_command(const SimplifyFlags& f, const CommonFlags& common) {
+  owt::SimplifyParams p = f.params;
+  p.threads = common.threads;
+  p.voxel_size = owt::RemeshParams{}.voxel_size;  // the default max_error is half the default voxel
+  owt::simplify_to_ply(f.input, f.output, p);
+  owt::log_info("simplify: wrote " + f.output);
+  return 0;
+}
+
+struct SegmentCommandFlags {
+  std::string input, output;
+  SegmentFlags segment;
+};
+
+CLI::App* add_segment_command(CLI::App& app, SegmentCommandFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("segment", "ground / plane / building segmentation of a remeshed mesh");
+  cmd->add_option("mesh", f.input, "remeshed mesh (.ply, .obj, .glb)")->required();
+  cmd->add_option("-o,--output", f.output, "output segmented .ply")->required();
+  add_segment_flags(cmd, f.segment);
+  add_common(cmd, common);
+  return cmd;
+}
+
+int segment_command(const SegmentCommandFlags& f, const CommonFlags& common) {
+  owt::segment_to_ply(f.input, f.output, f.segment.bare_earth, segment_params(f.segment, common), common.threads);
+  owt::log_info("segment: wrote " + f.output);
+  return 0;
+}
+
+struct TextureCommandFlags {
+  std::string input, source, output;
+  bool overwrite = false;
+  owt::TextureParams texture;
+};
+
+CLI::App* add_texture_command(CLI::App& app, TextureCommandFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("texture", "charts, LSCM atlas and bake from the source textures");
+  cmd->add_option("mesh", f.input, "mesh to texture (e.g. remeshed.ply)")->required();
+  cmd->add_option("--source", f.source, "the textured source: production folder or mesh file")->required();
+  cmd->add_option("-o,--output", f.output, "output folder (textured.obj/.mtl/_atlas*.png, textured.glb)")->required();
+  cmd->add_flag("--overwrite", f.overwrite, overwrite_help);
+  add_texture_flags(cmd, f.texture);
+  add_common(cmd, common);
+  return cmd;
+}
+
+int texture_command(const TextureCommandFlags& f, const CommonFlags& common) {
+  owt::texture_to_folder(f.input, f.source, f.output, f.overwrite, ingest_params("", common.threads),
+                         texture_params(f.texture, common), common.threads);
+  owt::log_info("texture: wrote " + f.output + "/textured.obj and textured.glb");
+  return 0;
+}
+
+struct RunFlags {
+  std::string input, output, aoi, plan, formats = "all";
+  int tile = -1;
+  bool overwrite = false, keep_dense = false, no_simplify = false;
+  CLI::Option* output_option = nullptr;
+  RemeshFlags remesh;
+  owt::SimplifyParams simplify;
+  SegmentFlags segment;
+  owt::TextureParams texture;
+};
+
+CLI::App* add_run_command(CLI::App& app, RunFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("run", "every stage, in order");
+  cmd->add_option("input", f.input, "production folder, metadata.xml or mesh file")->required();
+  f.output_option = cmd->add_option("-o,--output", f.output, "output folder (not with --plan)");
+  cmd->add_flag("--overwrite", f.overwrite, overwrite_help);
+  cmd->add_option("--aoi", f.aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
+  cmd->add_option("--formats", f.formats, "outputs to write: glb,obj,cityjson,3dtiles,flt,html (default: all)");
+  cmd->add_option("--plan", f.plan, "site plan.json (owtbuild plan): run one processing tile into <site>/tiles/<k>/");
+  cmd->add_option("--tile", f.tile, "tile index of --plan")->check(CLI::NonNegativeNumber);
+  add_remesh_flags(cmd, f.remesh);
+  cmd->add_option("--max-error", f.simplify.max_error,
+                  "simplification bound in metres, both ways (default: half the voxel)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--keep-dense", f.keep_dense, "also write the dense remesh as remeshed_dense.ply");
+  cmd->add_flag("--no-simplify", f.no_simplify, "run every stage on the dense remesh");
+  add_segment_flags(cmd, f.segment);
+  add_texture_flags(cmd, f.texture);
+  add_common(cmd, common);
+  return cmd;
+}
+
+// run --plan --tile k: one processing tile of a site into <site>/tiles/<k>/.
+int run_tile_command(const RunFlags& f, const CommonFlags& common) {
+  if (f.tile < 0) throw owt::UsageError("run: --plan needs --tile <k>");
+  if (f.output_option->count() > 0 || !f.aoi.empty())
+    throw owt::UsageError("run: --plan writes into <site>/tiles/<k>/ and sets the AOI; drop -o / --aoi");
+  owt::RunParams rp;
+  rp.input = f.input;
+  rp.ingest = ingest_params("", common.threads);
+  rp.remesh = remesh_params(f.remesh, common);
+  rp.bare_earth = f.segment.bare_earth;
+  rp.segment = segment_params(f.segment, common);
+  rp.texture = texture_params(f.texture, common);
+  rp.threads = common.threads;
+  const owt::SitePlan plan = owt::read_plan(f.plan);
+  const std::string site_dir = std::filesystem::path(f.plan).parent_path().string();
+  const owt::RunOutcome outcome = owt::run_plan_tile(rp, plan, f.tile, site_dir.empty() ? "." : site_dir);
+  owt::log_info("run: tile " + std::to_string(f.tile) + ": " + std::to_string(outcome.buildings) +
+                " buildings -> " + site_dir + "/tiles/" + std::to_string(f.tile));
+  return outcome.exit_code();
+}
+
+int run_command(const RunFlags& f, const CommonFlags& common) {
+  if (!f.plan.empty()) return run_tile_command(f, common);
+  if (f.output.empty()) throw owt::UsageError("run: -o <outdir> is required");
+  owt::RunParams rp;
+  rp.input = f.input;
+  rp.output_dir = f.output;
+  rp.ingest = ingest_params(f.aoi, common.threads);
+  rp.remesh = remesh_params(f.remesh, common);
+  rp.simplify = f.simplify;
+  rp.simplify.threads = common.threads;
+  rp.simplify_enabled = !f.no_simplify;
+  rp.keep_dense = f.keep_dense;
+  rp.bare_earth = f.segment.bare_earth;
+  rp.segment = segment_params(f.segment, common);
+  rp.texture = texture_params(f.texture, common);
+  rp.formats = owt::parse_formats(f.formats);
+  rp.threads = common.threads;
+  rp.overwrite = f.overwrite;
+  const owt::RunOutcome outcome = owt::run_pipeline(rp);
+  owt::log_info("run: wrote " + f.output +
+                " (remeshed.ply, segmented.ply, textured.*, buildings/<id>/model.* and planes.*, buildings.city.json, report.json)");
+  return outcome.exit_code();
+}
+
+struct PlanFlags {
+  std::string input, output;
+  owt::PlanParams params;
+};
+
+CLI::App* add_plan_command(CLI::App& app, PlanFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("plan", "split a site into square processing tiles with a halo (plan.json)");
+  cmd->add_option("input", f.input, "production folder, metadata.xml or mesh file")->required();
+  cmd->add_option("-o,--output", f.output, "site folder (plan.json is written there)")->required();
+  add_plan_flags(cmd, f.params);
+  cmd->add_option("--voxel", f.params.voxel, "voxel the tile size is chosen for (default 0.05)")->check(CLI::PositiveNumber);
+  add_common(cmd, common);
+  return cmd;
+}
+
+int plan_command(const PlanFlags& f, const CommonFlags& common) {
+  owt::PlanParams p = f.params;
+  if (!common.max_memory.empty()) p.memory_budget = owt::parse_memory_size(common.max_memory);
+  const owt::SitePlan plan = owt::make_plan(f.input, p);
+  const std::string path = owt::write_plan(plan, f.output);
+  owt::log_info("plan: " + std::to_string(plan.tiles.size()) + " tiles of " + std::to_string(plan.tile) +
+                " m with a " + std::to_string(plan.halo) + " m halo -> " + path);
+  return 0;
+}
+
+struct MergeFlags {
+  std::string site_dir;
+};
+
+CLI::App* add_merge_command(CLI::App& app, MergeFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("merge", "join the tiles of a site into one output");
+  cmd->add_option("site_dir", f.site_dir, "site folder (with plan.json and tiles/)")->required();
+  add_common(cmd, common);
+  return cmd;
+}
+
+int merge_command(const MergeFlags& f, const CommonFlags&) {
+  const owt::MergeResult m = owt::merge_site(f.site_dir);
+  owt::log_info("merge: " + std::to_string(m.tiles) + " tiles, " + std::to_string(m.buildings) + " buildings (" +
+                std::to_string(m.failed) + " failed), " + std::to_string(m.ground_faces) + " ground faces -> " + f.site_dir);
+  return m.failed > 0 ? 3 : 0;
+}
+
+struct BatchFlags {
+  owt::BatchParams params;
+  std::string mem_per_tile;
+  owt::PlanParams plan;
+  RemeshFlags remesh;
+  owt::TextureParams texture;
+};
+
+CLI::App* add_batch_command(CLI::App& app, BatchFlags& f, CommonFlags& common) {
+  auto* cmd = app.add_subcommand("batch", "plan, run and merge every production below a folder (locked, resumable)");
+  cmd->add_option("sites_root", f.params.sites_root, "folder with productions below it")->required();
+  cmd->add_option("-o,--output", f.params.out_root, "output root (<out>/<site>/, batch.json)")->required();
+  cmd->add_option("--scheduler", f.params.scheduler, "local (default) | slurm")->check(CLI::IsMember({"local", "slurm"}));
+  cmd->add_option("--partition", f.params.partition, "slurm partition");
+  cmd->add_option("--mem-per-tile", f.mem_per_tile, "memory per tile process, e.g. 4G (slurm --mem; local parallelism)");
+  cmd->add_option("--parallel", f.params.parallel, "local: tile processes at once (default: from memory)");
+  add_plan_flags(cmd, f.plan);
+  add_remesh_flags(cmd, f.remesh);
+  add_texture_flags(cmd, f.texture);
+  add_common(cmd, common);
+  return cmd;
+}
+
+// The flags every tile process of a batch gets: the ones that change its output.
+std::vector<std::string> tile_run_flags(const BatchFlags& f, const owt::RemeshParams& remesh,
+                                        const owt::TextureParams& texture, const CommonFlags& common) {
+  std::vector<std::string> flags;
+  auto number = [&](const char* name, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    flags.insert(flags.end(), {name, buf});
+  };
+  number("--voxel", remesh.voxel_size);
+  number("--texel", texture.texel_size);
+  flags.insert(flags.end(), {"--page-size", std::to_string(texture.page_size), "--sign", f.remesh.sign, "--band", f.remesh.band});
+  if (!common.max_memory.empty()) flags.insert(flags.end(), {"--max-memory", common.max_memory});
+  if (remesh.keep_components_above > 0)
+    flags.insert(flags.end(), {"--keep-components-above", std::to_string(remesh.keep_components_above)});
+  return flags;
+}
+
+int batch_command(const BatchFlags& f, const CommonFlags& common) {
+  owt::BatchParams bp = f.params;
+  // The tile processes get the same flags; the manifests hash the parameters they make.
+  owt::RunParams rp;
+  rp.remesh = remesh_params(f.remesh, common);
+  rp.segment = segment_params(SegmentFlags{}, common);
+  rp.texture = texture_params(f.texture, common);
+  bp.parameters = owt::run_parameters_json(rp);
+  bp.run_flags = tile_run_flags(f, rp.remesh, rp.texture, common);
+  bp.plan = f.plan;
+  bp.plan.voxel = rp.remesh.voxel_size;
+  if (!f.mem_per_tile.empty()) {
+    bp.mem_per_tile = owt::parse_memory_size(f.mem_per_tile);
+    bp.plan.memory_budget = bp.mem_per_tile;
+  }
+  bp.threads = common.threads;
+  bp.owtbuild = std::filesystem::read_symlink("/proc/self/exe").string();
+  return owt::run_batch(bp).exit_code;
+}
+
+// --- parsing and error reporting ------------------------------------------------------------
+
+struct Command {
+  CLI::App* app;
+  std::function<int()> action;
+  const std::string* input;  ///< named in the out-of-memory message (nullptr: none)
+};
+
+// Verbosity, the thread count (clamped, with a warning) and its TBB limit, kept alive by the
+// returned object.
+std::unique_ptr<tbb::global_control> apply_common_flags(CommonFlags& common) {
+  owt::set_verbosity(common.quiet ? owt::Verbosity::quiet
+                                  : (common.verbose ? owt::Verbosity::verbose : owt::Verbosity::normal));
+  std::string warning;
+  common.threads = owt::clamp_threads(common.threads, &warning);
+  if (!warning.empty()) owt::log_warning(warning);
+  if (common.threads <= 0) return nullptr;
+  return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                               std::size_t(common.threads));
+}
+
+// Runs a parsed command with the memory budget of --max-memory; every error becomes one line
+// on stderr and exit code 1.
+int run_command_reporting_errors(const Command& command, const CommonFlags& common) {
+  try {
+    // One budget for everything read and decoded (files, textures) and for the remesh grid.
+    if (!common.max_memory.empty()) owt::set_memory_budget_bytes(owt::parse_memory_size(common.max_memory));
+    return command.action();
+  } catch (const owt::InputError& e) {
+    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
+  } catch (const owt::UsageError& e) {
+    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "owtbuild: error: %s: out of memory (budget %s; lower --max-memory or crop with --aoi)\n",
+                 command.input ? command.input->c_str() : "", owt::format_bytes(owt::memory_budget_bytes()).c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
+  }
+  return 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -77,163 +538,30 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "owtbuild 0.1.0");
   CommonFlags common;
-
-  // info
-  auto* info = app.add_subcommand("info", "mesh diagnostics of raw input, without repairing it");
-  std::string info_input, info_aoi;
-  bool info_json = false, info_no_si = false;
-  info->add_option("input", info_input, "production folder, metadata.xml, .obj, .ply, .glb/.gltf")->required();
-  info->add_flag("--json", info_json, "print one JSON object");
-  info->add_option("--aoi", info_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
-  info->add_flag("--no-self-intersections", info_no_si, "skip the self-intersection test");
-  add_common(info, common);
-
-  // synth
-  auto* synth = app.add_subcommand("synth", "write a synthetic sample inset with its ground truth");
-  owt::SynthParams synth_params;
-  std::string synth_out;
-  synth->add_option("--seed", synth_params.seed, "random seed")->required();
-  synth->add_option("-o,--output", synth_out, "output folder")->required();
-  synth->add_option("--preset", synth_params.preset, "tiny | easy | hard | bench | site")
-      ->check(CLI::IsMember({"tiny", "easy", "hard", "bench", "site"}));
-  synth->add_option("--size", synth_params.size, "site preset: side of the square site in metres (default 120)")
-      ->check(CLI::Range(40.0, 5000.0));
-  add_common(synth, common);
-
-  // eval
-  auto* eval = app.add_subcommand("eval", "quality measures of a result against synth truth (JSON)");
-  owt::EvalParams eval_params;
-  std::string eval_result, eval_out;
-  eval->add_option("result", eval_result, "remeshed/segmented .ply, mesh file, or run output folder")->required();
-  eval->add_option("--truth", eval_params.truth_dir, "inset folder (with truth/truth.json)")->required();
-  eval->add_option("--what", eval_params.what, "remesh | segment | lod | texture | auto")
-      ->check(CLI::IsMember({"remesh", "segment", "lod", "texture", "auto"}));
-  eval->add_option("--samples-per-m2", eval_params.distance.samples_per_m2, "distance sample density");
-  eval->add_option("-o,--output", eval_out, "also write the JSON to this file");
-  add_common(eval, common);
-
-  // remesh
-  auto* rem = app.add_subcommand("remesh", "ingest + open-surface voxel remesh + keep the largest component");
-  owt::RemeshParams remesh_params;
-  std::string rem_input, rem_out, rem_aoi, sign_method = "plane_vote", band_method = "exact";
-  rem->add_option("input", rem_input, "production folder, metadata.xml or mesh file")->required();
-  rem->add_option("-o,--output", rem_out, "output .ply")->required();
-  auto add_remesh_flags = [&](CLI::App* cmd) {
-    cmd->add_option("--voxel", remesh_params.voxel_size, "voxel size in metres (default 0.05)")
-        ->check(number_in(1e-4, 1000));
-    cmd->add_option("--sign", sign_method, "sign estimator: plane_vote | winding_number")
-        ->check(CLI::IsMember({"plane_vote", "winding_number"}));
-    cmd->add_option("--band", band_method, "unsigned distance band: exact (default) | openvdb (meshToVolume)")
-        ->check(CLI::IsMember({"exact", "openvdb"}));
-    cmd->add_option("--keep-components-above", remesh_params.keep_components_above,
-                    "also keep components with more faces than this (default 0: largest only)");
+  InfoFlags info;
+  SynthFlags synth;
+  EvalFlags eval;
+  RemeshCommandFlags remesh;
+  SimplifyFlags simplify;
+  SegmentCommandFlags segment;
+  TextureCommandFlags texture;
+  RunFlags run;
+  PlanFlags plan;
+  MergeFlags merge;
+  BatchFlags batch;
+  const std::vector<Command> commands = {
+      {add_info_command(app, info, common), [&] { return info_command(info, common); }, &info.input},
+      {add_synth_command(app, synth, common), [&] { return synth_command(synth, common); }, &synth.output},
+      {add_eval_command(app, eval, common), [&] { return eval_command(eval, common); }, &eval.result},
+      {add_remesh_command(app, remesh, common), [&] { return remesh_command(remesh, common); }, &remesh.input},
+      {add_simplify_command(app, simplify, common), [&] { return simplify_command(simplify, common); }, nullptr},
+      {add_segment_command(app, segment, common), [&] { return segment_command(segment, common); }, &segment.input},
+      {add_texture_command(app, texture, common), [&] { return texture_command(texture, common); }, &texture.input},
+      {add_run_command(app, run, common), [&] { return run_command(run, common); }, &run.input},
+      {add_plan_command(app, plan, common), [&] { return plan_command(plan, common); }, nullptr},
+      {add_merge_command(app, merge, common), [&] { return merge_command(merge, common); }, nullptr},
+      {add_batch_command(app, batch, common), [&] { return batch_command(batch, common); }, nullptr},
   };
-  add_remesh_flags(rem);
-  rem->add_option("--aoi", rem_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
-  add_common(rem, common);
-
-  // simplify
-  auto* simp = app.add_subcommand("simplify", "bounded-error, crease-preserving simplification of a remeshed mesh");
-  owt::SimplifyParams simplify_params;
-  std::string simp_input, simp_out;
-  simp->add_option("mesh", simp_input, "manifold mesh (e.g. remeshed .ply)")->required();
-  simp->add_option("-o,--output", simp_out, "output .ply")->required();
-  simp->add_option("--max-error", simplify_params.max_error,
-                   "largest both-way distance to the input in metres (default: half the voxel, 0.025)")
-      ->check(CLI::NonNegativeNumber);
-  add_common(simp, common);
-
-  // segment
-  auto* seg = app.add_subcommand("segment", "ground / plane / building segmentation of a remeshed mesh");
-  owt::SegmentParams segment_params;
-  std::string seg_input, seg_out, bare_earth, refine = "binary";
-  seg->add_option("mesh", seg_input, "remeshed mesh (.ply, .obj, .glb)")->required();
-  seg->add_option("-o,--output", seg_out, "output segmented .ply")->required();
-  auto add_segment_flags = [&](CLI::App* cmd) {
-    cmd->add_option("--bare-earth", bare_earth, "bare-earth mesh (.obj/.ply) or float GeoTIFF DEM (default: estimated)");
-    cmd->add_option("--refine", refine, "plane boundary refinement: binary | alpha | none")
-        ->check(CLI::IsMember({"binary", "alpha", "alpha_expansion", "none"}));
-  };
-  add_segment_flags(seg);
-  add_common(seg, common);
-
-  // texture
-  auto* tex = app.add_subcommand("texture", "charts, LSCM atlas and bake from the source textures");
-  owt::TextureParams texture_params;
-  std::string tex_input, tex_source, tex_out;
-  tex->add_option("mesh", tex_input, "mesh to texture (e.g. remeshed.ply)")->required();
-  tex->add_option("--source", tex_source, "the textured source: production folder or mesh file")->required();
-  tex->add_option("-o,--output", tex_out, "output folder (textured.obj/.mtl/_atlas*.png, textured.glb)")->required();
-  bool overwrite = false;
-  const char* overwrite_help = "replace a non-empty output folder that is not an earlier owtbuild output";
-  tex->add_flag("--overwrite", overwrite, overwrite_help);
-  auto add_texture_flags = [&](CLI::App* cmd) {
-    cmd->add_option("--texel", texture_params.texel_size, "texel size in metres (default 0.02)")
-        ->check(number_in(1e-4, 100));
-    cmd->add_option("--page-size", texture_params.page_size, "atlas page size in texels (default 4096)")
-        ->check(CLI::Range(64, 16384));
-  };
-  add_texture_flags(tex);
-  add_common(tex, common);
-
-  // run
-  auto* run = app.add_subcommand("run", "every stage, in order");
-  std::string run_input, run_out, run_aoi;
-  run->add_option("input", run_input, "production folder, metadata.xml or mesh file")->required();
-  std::string run_plan;
-  int run_tile = -1;
-  auto* run_out_opt = run->add_option("-o,--output", run_out, "output folder (not with --plan)");
-  run->add_flag("--overwrite", overwrite, overwrite_help);
-  run->add_option("--aoi", run_aoi, "crop xmin,ymin,xmax,ymax (local frame, metres)");
-  std::string run_formats = "all";
-  run->add_option("--formats", run_formats, "outputs to write: glb,obj,cityjson,3dtiles,flt,html (default: all)");
-  run->add_option("--plan", run_plan, "site plan.json (owtbuild plan): run one processing tile into <site>/tiles/<k>/");
-  run->add_option("--tile", run_tile, "tile index of --plan")->check(CLI::NonNegativeNumber);
-  add_remesh_flags(run);
-  bool run_keep_dense = false, run_no_simplify = false;
-  run->add_option("--max-error", simplify_params.max_error,
-                  "simplification bound in metres, both ways (default: half the voxel)")
-      ->check(CLI::NonNegativeNumber);
-  run->add_flag("--keep-dense", run_keep_dense, "also write the dense remesh as remeshed_dense.ply");
-  run->add_flag("--no-simplify", run_no_simplify, "run every stage on the dense remesh");
-  add_segment_flags(run);
-  add_texture_flags(run);
-  add_common(run, common);
-
-  // plan / merge / batch (whole sites, owt/site.hpp)
-  auto* plan_cmd = app.add_subcommand("plan", "split a site into square processing tiles with a halo (plan.json)");
-  std::string plan_input, plan_out;
-  owt::PlanParams plan_params;
-  plan_cmd->add_option("input", plan_input, "production folder, metadata.xml or mesh file")->required();
-  plan_cmd->add_option("-o,--output", plan_out, "site folder (plan.json is written there)")->required();
-  auto add_plan_flags = [&](CLI::App* cmd) {
-    cmd->add_option("--tile", plan_params.tile, "processing tile side in metres (default: from the memory budget)")
-        ->check(CLI::PositiveNumber);
-    cmd->add_option("--halo", plan_params.halo, "halo in metres around each tile (default 20; > largest building half-size)")
-        ->check(CLI::NonNegativeNumber);
-  };
-  add_plan_flags(plan_cmd);
-  plan_cmd->add_option("--voxel", plan_params.voxel, "voxel the tile size is chosen for (default 0.05)")
-      ->check(CLI::PositiveNumber);
-  add_common(plan_cmd, common);
-  auto* merge_cmd = app.add_subcommand("merge", "join the tiles of a site into one output");
-  std::string merge_dir;
-  merge_cmd->add_option("site_dir", merge_dir, "site folder (with plan.json and tiles/)")->required();
-  add_common(merge_cmd, common);
-  auto* batch_cmd = app.add_subcommand("batch", "plan, run and merge every production below a folder (locked, resumable)");
-  owt::BatchParams batch_params;
-  std::string mem_per_tile;
-  batch_cmd->add_option("sites_root", batch_params.sites_root, "folder with productions below it")->required();
-  batch_cmd->add_option("-o,--output", batch_params.out_root, "output root (<out>/<site>/, batch.json)")->required();
-  batch_cmd->add_option("--scheduler", batch_params.scheduler, "local (default) | slurm")
-      ->check(CLI::IsMember({"local", "slurm"}));
-  batch_cmd->add_option("--partition", batch_params.partition, "slurm partition");
-  batch_cmd->add_option("--mem-per-tile", mem_per_tile, "memory per tile process, e.g. 4G (slurm --mem; local parallelism)");
-  batch_cmd->add_option("--parallel", batch_params.parallel, "local: tile processes at once (default: from memory)");
-  add_plan_flags(batch_cmd);
-  add_remesh_flags(batch_cmd);
-  add_texture_flags(batch_cmd);
-  add_common(batch_cmd, common);
 
   try {
     app.parse(argc, argv);
@@ -248,211 +576,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "Run with --help for usage.\n");
     return 1;
   }
-
-  owt::set_verbosity(common.quiet ? owt::Verbosity::quiet
-                                  : (common.verbose ? owt::Verbosity::verbose : owt::Verbosity::normal));
-  {
-    std::string warning;
-    common.threads = owt::clamp_threads(common.threads, &warning);
-    if (!warning.empty()) owt::log_warning(warning);
-  }
-  std::unique_ptr<tbb::global_control> thread_limit;
-  if (common.threads > 0)
-    thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                         std::size_t(common.threads));
-  try {
-    // One budget for everything read and decoded (files, textures) and for the remesh grid.
-    if (!common.max_memory.empty()) {
-      remesh_params.max_memory_bytes = owt::parse_memory_size(common.max_memory);
-      owt::set_memory_budget_bytes(remesh_params.max_memory_bytes);
-    }
-    if (*info) {
-      const owt::IngestParams ip = ingest_params(info_aoi, common.threads);
-      owt::Ingested in = owt::read_input(info_input, ip);
-      if (!info_json)
-        for (const std::string& w : in.warnings) owt::log_warning(w);
-      owt::InspectParams dp;
-      dp.threads = common.threads;
-      dp.self_intersections = !info_no_si;
-      owt::MeshDiagnostics d = owt::inspect(in.soup, dp);
-      if (info_json)
-        std::cout << owt::dump_json(owt::info_to_json(in, d), 1) << std::endl;
-      else
-        std::cout << owt::info_to_text(in, d);
-      return 0;
-    }
-    if (*synth) {
-      synth_params.threads = common.threads;
-      owt::SynthSummary s = owt::write_synth_inset(synth_out, synth_params);
-      owt::log_info("synth: " + std::to_string(s.faces) + " faces in " + std::to_string(s.tiles) + " tiles, " +
-                    std::to_string(s.buildings) + " buildings -> " + synth_out);
-      return 0;
-    }
-    if (*eval) {
-      eval_params.distance.threads = common.threads;
-      nlohmann::json j = owt::evaluate(eval_result, eval_params);
-      if (!eval_out.empty()) owt::write_json_file(eval_out, j);
-      std::cout << owt::dump_json(j, 1) << std::endl;
-      return 0;
-    }
-    remesh_params.threads = common.threads;
-    remesh_params.sign = sign_method == "winding_number" ? owt::SignMethod::winding_number : owt::SignMethod::plane_vote;
-    remesh_params.band = band_method == "openvdb" ? owt::BandMethod::openvdb : owt::BandMethod::exact;
-    if (*rem) {
-      owt::check_input_location(rem_input, "input");
-      owt::check_output_file(rem_out);
-      owt::RunReport report;
-      const owt::IngestParams ip = ingest_params(rem_aoi, common.threads);
-      owt::Ingested in = owt::ingest_stage(rem_input, ip, report);
-      owt::SurfaceMesh mesh = owt::remesh_stage(in.soup, remesh_params, report);
-      owt::check_remeshed(mesh.n_faces(), rem_input, remesh_params.voxel_size);
-      owt::write_ply(rem_out, owt::soup_from_mesh(mesh));
-      owt::log_info("remesh: wrote " + rem_out);
-      return 0;
-    }
-    simplify_params.threads = common.threads;
-    if (*simp) {
-      owt::RunReport report;
-      owt::Ingested in = owt::ingest_stage(simp_input, owt::IngestParams{}, report);
-      simplify_params.voxel_size = remesh_params.voxel_size;
-      owt::SurfaceMesh mesh = owt::simplify_stage(owt::mesh_from_soup(in.soup), simplify_params, report);
-      owt::write_ply(simp_out, owt::soup_from_mesh(mesh));
-      owt::log_info("simplify: wrote " + simp_out);
-      return 0;
-    }
-    segment_params.threads = common.threads;
-    segment_params.refine = owt::parse_refine_method(refine);
-    texture_params.threads = common.threads;
-    if (*seg) {
-      owt::check_input_location(seg_input, "input");
-      if (!bare_earth.empty()) owt::check_input_file(bare_earth, "--bare-earth");
-      owt::check_output_file(seg_out);
-      owt::RunReport report;
-      owt::Ingested in = owt::ingest_stage(seg_input, owt::IngestParams{}, report);
-      owt::Surface surface = owt::make_surface(std::move(in.soup), common.threads);
-      owt::segment_stage(surface, bare_earth, segment_params, report);
-      owt::write_segmented_ply(seg_out, surface.mesh, surface.segmentation);
-      owt::log_info("segment: wrote " + seg_out);
-      return 0;
-    }
-    if (*tex) {
-      owt::check_input_location(tex_input, "input");
-      owt::check_input_location(tex_source, "--source");
-      owt::OutputDir out(tex_out, overwrite);
-      owt::RunReport report;
-      owt::Ingested mesh = owt::ingest_stage(tex_input, owt::IngestParams{}, report);
-      owt::Ingested source_input = owt::ingest_stage(tex_source, ingest_params("", common.threads), report);
-      owt::check_source_overlap(source_input.soup.bbox(), mesh.soup.bbox(),
-                                std::max(1.0, texture_params.ray_distance), tex_source);
-      const owt::Source source(std::move(source_input.soup), source_input.georef, common.threads);
-      const owt::Surface surface = owt::make_surface(std::move(mesh.soup), common.threads);
-      owt::TexturedMesh tm = owt::texture_stage(surface, source, texture_params, report);
-      owt::write_textured_mesh(tm, out.staging_dir(), "textured");
-      out.commit();
-      owt::log_info("texture: wrote " + tex_out + "/textured.obj and textured.glb");
-      return 0;
-    }
-    if (*plan_cmd) {
-      if (!common.max_memory.empty()) plan_params.memory_budget = owt::parse_memory_size(common.max_memory);
-      const owt::SitePlan plan = owt::make_plan(plan_input, plan_params);
-      const std::string path = owt::write_plan(plan, plan_out);
-      owt::log_info("plan: " + std::to_string(plan.tiles.size()) + " tiles of " + std::to_string(plan.tile) +
-                    " m with a " + std::to_string(plan.halo) + " m halo -> " + path);
-      return 0;
-    }
-    if (*merge_cmd) {
-      const owt::MergeResult m = owt::merge_site(merge_dir);
-      owt::log_info("merge: " + std::to_string(m.tiles) + " tiles, " + std::to_string(m.buildings) + " buildings (" +
-                    std::to_string(m.failed) + " failed), " + std::to_string(m.ground_faces) + " ground faces -> " + merge_dir);
-      return m.failed > 0 ? 3 : 0;
-    }
-    if (*batch_cmd) {
-      // The tile processes get the same flags; the manifests hash the parameters they make.
-      owt::RunParams rp;
-      rp.remesh = remesh_params;
-      rp.segment = segment_params;
-      rp.texture = texture_params;
-      batch_params.parameters = owt::run_parameters_json(rp);
-      auto flag = [&](const char* name, double v) {
-        char buf[64];
-        std::snprintf(buf, sizeof buf, "%.17g", v);
-        batch_params.run_flags.insert(batch_params.run_flags.end(), {name, buf});
-      };
-      flag("--voxel", remesh_params.voxel_size);
-      flag("--texel", texture_params.texel_size);
-      batch_params.run_flags.insert(batch_params.run_flags.end(), {"--page-size", std::to_string(texture_params.page_size),
-                                                                   "--sign", sign_method, "--band", band_method});
-      if (!common.max_memory.empty())
-        batch_params.run_flags.insert(batch_params.run_flags.end(), {"--max-memory", common.max_memory});
-      if (remesh_params.keep_components_above > 0)
-        batch_params.run_flags.insert(batch_params.run_flags.end(),
-                                      {"--keep-components-above", std::to_string(remesh_params.keep_components_above)});
-      plan_params.voxel = remesh_params.voxel_size;
-      if (!mem_per_tile.empty()) {
-        batch_params.mem_per_tile = owt::parse_memory_size(mem_per_tile);
-        plan_params.memory_budget = batch_params.mem_per_tile;
-      }
-      batch_params.plan = plan_params;
-      batch_params.threads = common.threads;
-      batch_params.owtbuild = std::filesystem::read_symlink("/proc/self/exe").string();
-      const owt::BatchResult br = owt::run_batch(batch_params);
-      return br.exit_code;
-    }
-    if (*run && !run_plan.empty()) {
-      if (run_tile < 0) throw owt::UsageError("run: --plan needs --tile <k>");
-      if (run_out_opt->count() > 0 || !run_aoi.empty())
-        throw owt::UsageError("run: --plan writes into <site>/tiles/<k>/ and sets the AOI; drop -o / --aoi");
-      owt::RunParams rp;
-      rp.input = run_input;
-      rp.ingest = ingest_params("", common.threads);
-      rp.remesh = remesh_params;
-      rp.bare_earth = bare_earth;
-      rp.segment = segment_params;
-      rp.texture = texture_params;
-      rp.threads = common.threads;
-      const owt::SitePlan plan = owt::read_plan(run_plan);
-      const std::string site_dir = std::filesystem::path(run_plan).parent_path().string();
-      const owt::RunOutcome outcome = owt::run_plan_tile(rp, plan, run_tile, site_dir.empty() ? "." : site_dir);
-      owt::log_info("run: tile " + std::to_string(run_tile) + ": " + std::to_string(outcome.buildings) +
-                    " buildings -> " + site_dir + "/tiles/" + std::to_string(run_tile));
-      return outcome.exit_code();
-    }
-    if (*run) {
-      if (run_out.empty()) throw owt::UsageError("run: -o <outdir> is required");
-      owt::RunParams rp;
-      rp.input = run_input;
-      rp.output_dir = run_out;
-      rp.ingest = ingest_params(run_aoi, common.threads);
-      rp.remesh = remesh_params;
-      rp.simplify = simplify_params;
-      rp.simplify_enabled = !run_no_simplify;
-      rp.keep_dense = run_keep_dense;
-      rp.bare_earth = bare_earth;
-      rp.segment = segment_params;
-      rp.texture = texture_params;
-      rp.formats = owt::parse_formats(run_formats);
-      rp.threads = common.threads;
-      rp.overwrite = overwrite;
-      const owt::RunOutcome outcome = owt::run_pipeline(rp);
-      owt::log_info("run: wrote " + run_out +
-                    " (remeshed.ply, segmented.ply, textured.*, buildings/<id>/model.* and planes.*, buildings.city.json, report.json)");
-      return outcome.exit_code();
-    }
-  } catch (const owt::InputError& e) {
-    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
-    return 1;
-  } catch (const owt::UsageError& e) {
-    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
-    return 1;
-  } catch (const std::bad_alloc&) {
-    const std::string& input = *info ? info_input : *rem ? rem_input : *seg ? seg_input : *tex ? tex_input
-                             : *run ? run_input : *eval ? eval_result : synth_out;
-    std::fprintf(stderr, "owtbuild: error: %s: out of memory (budget %s; lower --max-memory or crop with --aoi)\n",
-                 input.c_str(), owt::format_bytes(owt::memory_budget_bytes()).c_str());
-    return 1;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "owtbuild: error: %s\n", e.what());
-    return 1;
-  }
+  const std::unique_ptr<tbb::global_control> thread_limit = apply_common_flags(common);
+  for (const Command& c : commands)
+    if (*c.app) return run_command_reporting_errors(c, common);
   return 0;
 }

@@ -531,6 +531,187 @@ void check_params(const SimplifyParams& p) {
   if (p.block_faces < 1000) throw UsageError("simplify: block_faces must be >= 1000");
 }
 
+
+// --- the steps of simplify() (docs/simplify.md, "Algorithm") --------------------------------
+
+/// Requests the status and face normals of `m` and marks its creases; returns the number of
+/// crease edges.
+std::size_t prepare(Mesh& m, double crease_angle_deg) {
+  request_status(m);
+  return mark_creases(m, crease_angle_deg);
+}
+
+/// Side of the square XY block grid: 1 (no blocks) on one thread or up to `block_faces` faces;
+/// else about `block_faces` faces per block and at least one block per thread.
+int block_grid_side(std::size_t faces, int threads, std::size_t block_faces) {
+  std::size_t want = threads > 1 ? (faces + block_faces - 1) / block_faces : 1;
+  if (want > 1) want = std::max<std::size_t>(want, std::size_t(threads));
+  return want > 1 ? int(std::ceil(std::sqrt(double(want)))) : 1;
+}
+
+/// The whole mesh in one block: a pass, then a second one with fresh quadrics (from the
+/// simplified faces) and no remembered refusals, as the block scheme's final pass has (the
+/// greedy order of the first pass leaves collapses that are legal now).
+void simplify_in_one_block(Mesh& work, const SimplifyParams& params, double tol, std::vector<Points>& carried) {
+  decimate(work, params, tol, nullptr, carried);
+  std::vector<Points> seed = std::move(carried);
+  decimate(work, params, tol, &seed, carried);
+}
+
+/// Faces of each cell of a side × side XY grid over the mesh's box, by face centroid.
+struct BlockGrid {
+  std::vector<uint32_t> face_block;                // per face: its block
+  std::vector<std::vector<uint32_t>> block_faces;  // per block: its faces
+};
+
+BlockGrid cut_into_blocks(const Mesh& dense, int side) {
+  double xmin = INFINITY, ymin = INFINITY, xmax = -INFINITY, ymax = -INFINITY;
+  for (auto v : dense.vertices()) {
+    const Point& q = dense.point(v);
+    xmin = std::min(xmin, q[0]);
+    xmax = std::max(xmax, q[0]);
+    ymin = std::min(ymin, q[1]);
+    ymax = std::max(ymax, q[1]);
+  }
+  const double cw = std::max((xmax - xmin) / side, 1e-9), ch = std::max((ymax - ymin) / side, 1e-9);
+  BlockGrid g;
+  g.face_block.resize(dense.n_faces());
+  g.block_faces.resize(std::size_t(side) * side);
+  for (auto f : dense.faces()) {
+    Point a, b, c;
+    face_points(dense, f, a, b, c);
+    const Point centroid = (a + b + c) / 3.0;
+    const int bx = std::clamp(int((centroid[0] - xmin) / cw), 0, side - 1);
+    const int by = std::clamp(int((centroid[1] - ymin) / ch), 0, side - 1);
+    g.face_block[f.idx()] = uint32_t(by * side + bx);
+    g.block_faces[g.face_block[f.idx()]].push_back(uint32_t(f.idx()));
+  }
+  return g;
+}
+
+/// Per dense vertex: the block of its faces, or kBorder when its faces are in more than one.
+constexpr uint32_t kBorder = UINT32_MAX;
+
+std::vector<uint32_t> vertex_blocks(const Mesh& dense, const std::vector<uint32_t>& face_block) {
+  constexpr uint32_t kUnset = kBorder - 1;
+  std::vector<uint32_t> vblock(dense.n_vertices(), kUnset);
+  for (auto f : dense.faces())
+    for (auto v : dense.fv_range(f)) {
+      uint32_t& b = vblock[v.idx()];
+      if (b == kUnset)
+        b = face_block[f.idx()];
+      else if (b != face_block[f.idx()])
+        b = kBorder;
+    }
+  return vblock;
+}
+
+/// One simplified block, indexed for stitching.
+struct BlockOut {
+  std::vector<Point> new_points;              // vertices not on a block border
+  std::vector<std::array<int64_t, 3>> faces;  // >= 0: dense vertex index; < 0: -1 - new index
+  std::vector<Points> carried;
+  std::size_t creases = 0;
+};
+
+/// The faces `fl` of `dense` simplified on their own, border vertices (vblock kBorder) locked.
+/// A block OpenMesh cannot hold on its own comes back as it is (for the final pass).
+BlockOut simplify_block(const Mesh& dense, const std::vector<uint32_t>& fl, const std::vector<uint32_t>& vblock,
+                        const SimplifyParams& params, double tol) {
+  BlockOut o;
+  Mesh m;
+  OpenMesh::VPropHandleT<int64_t> gid;
+  m.add_property(gid);
+  std::unordered_map<uint32_t, Mesh::VertexHandle> vmap;
+  vmap.reserve(fl.size());
+  bool ok = true;
+  for (uint32_t fi : fl) {
+    Mesh::VertexHandle fvh[3];
+    int k = 0;
+    for (auto v : dense.fv_range(Mesh::FaceHandle(int(fi)))) {
+      auto it = vmap.find(uint32_t(v.idx()));
+      if (it == vmap.end()) {
+        it = vmap.emplace(uint32_t(v.idx()), m.add_vertex(dense.point(v))).first;
+        m.property(gid, it->second) = v.idx();
+      }
+      fvh[k++] = it->second;
+    }
+    if (!m.add_face(fvh[0], fvh[1], fvh[2]).is_valid()) {
+      ok = false;
+      break;
+    }
+  }
+  if (!ok) {
+    for (uint32_t fi : fl) {
+      std::array<int64_t, 3> t{};
+      int k = 0;
+      for (auto v : dense.fv_range(Mesh::FaceHandle(int(fi)))) t[k++] = v.idx();
+      o.faces.push_back(t);
+    }
+    o.carried.assign(fl.size(), Points());
+    return o;
+  }
+  request_status(m);
+  for (auto v : m.vertices())
+    if (vblock[m.property(gid, v)] == kBorder) m.status(v).set_locked(true);
+  o.creases = mark_creases(m, params.crease_angle_deg);
+  decimate(m, params, tol, nullptr, o.carried);
+  std::vector<int64_t> idx(m.n_vertices());
+  for (auto v : m.vertices()) {
+    if (m.status(v).locked()) {
+      idx[v.idx()] = m.property(gid, v);
+    } else {
+      idx[v.idx()] = -1 - int64_t(o.new_points.size());
+      o.new_points.push_back(m.point(v));
+    }
+  }
+  for (auto f : m.faces()) {
+    std::array<int64_t, 3> t{};
+    int k = 0;
+    for (auto v : m.fv_range(f)) t[k++] = idx[v.idx()];
+    o.faces.push_back(t);
+  }
+  return o;
+}
+
+/// The blocks joined into one soup: border vertices shared by their dense index, block
+/// vertices appended. `seed` gets the carried points per joined face; `outs` is emptied.
+/// Adds the blocks' crease counts to `creases`.
+TriangleSoup stitch_blocks(const Mesh& dense, std::vector<BlockOut>& outs, std::vector<Points>& seed,
+                           std::size_t& creases) {
+  TriangleSoup joined;
+  std::vector<int64_t> border_id(dense.n_vertices(), -1);
+  std::size_t total_faces = 0;
+  for (const BlockOut& o : outs) total_faces += o.faces.size();
+  joined.triangles.reserve(total_faces);
+  seed.reserve(total_faces);
+  for (BlockOut& o : outs) {
+    creases += o.creases;
+    const std::size_t base = joined.positions.size();
+    for (const Point& q : o.new_points) joined.positions.push_back({q[0], q[1], q[2]});
+    for (std::size_t i = 0; i < o.faces.size(); ++i) {
+      Tri t{};
+      for (int k = 0; k < 3; ++k) {
+        const int64_t g = o.faces[i][k];
+        if (g < 0) {
+          t[k] = uint32_t(base + std::size_t(-1 - g));
+        } else {
+          if (border_id[g] < 0) {
+            border_id[g] = int64_t(joined.positions.size());
+            const Point& q = dense.point(Mesh::VertexHandle(int(g)));
+            joined.positions.push_back({q[0], q[1], q[2]});
+          }
+          t[k] = uint32_t(border_id[g]);
+        }
+      }
+      joined.triangles.push_back(t);
+      seed.push_back(std::move(o.carried[i]));
+    }
+    o = BlockOut();
+  }
+  return joined;
+}
+
 }  // namespace
 
 double min_triangle_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
@@ -550,172 +731,37 @@ SimplifyResult simplify(const SurfaceMesh& dense, const SimplifyParams& params) 
   r.vertices_before = dense.n_vertices();
   if (dense.n_faces() == 0) return r;
   const int threads = params.threads > 0 ? params.threads : tbb::this_task_arena::max_concurrency();
-  tbb::task_arena arena(threads);
-
-  // Block layout: a square XY grid with about block_faces faces per cell (by face centroid).
-  const std::size_t nf = dense.n_faces();
-  std::size_t want = threads > 1 ? (nf + params.block_faces - 1) / params.block_faces : 1;
-  if (want > 1) want = std::max<std::size_t>(want, std::size_t(threads));
-  const int side = want > 1 ? int(std::ceil(std::sqrt(double(want)))) : 1;
-
-  auto t0 = Clock::now();
+  const int side = block_grid_side(dense.n_faces(), threads, params.block_faces);
   std::vector<Points> carried;
   Mesh work;
   if (side == 1) {
     work = dense;
-    request_status(work);
-    r.crease_edges = mark_creases(work, params.crease_angle_deg);
+    r.crease_edges = prepare(work, params.crease_angle_deg);
     r.seconds_blocks = 0;
-    t0 = Clock::now();
-    decimate(work, params, r.max_error, nullptr, carried);
-    // A second pass with fresh quadrics (from the simplified faces) and no remembered refusals,
-    // as the block scheme's final pass has: the greedy order of the first pass leaves collapses
-    // that are legal now.
-    std::vector<Points> seed = std::move(carried);
-    decimate(work, params, r.max_error, &seed, carried);
+    const auto t0 = Clock::now();
+    simplify_in_one_block(work, params, r.max_error, carried);
     r.seconds_final = seconds_since(t0);
   } else {
     // First pass: each block on its own, its border vertices (shared with another block) locked.
-    double xmin = INFINITY, ymin = INFINITY, xmax = -INFINITY, ymax = -INFINITY;
-    for (auto v : dense.vertices()) {
-      const Point& q = dense.point(v);
-      xmin = std::min(xmin, q[0]);
-      xmax = std::max(xmax, q[0]);
-      ymin = std::min(ymin, q[1]);
-      ymax = std::max(ymax, q[1]);
-    }
-    const double cw = std::max((xmax - xmin) / side, 1e-9), ch = std::max((ymax - ymin) / side, 1e-9);
-    const std::size_t nb = std::size_t(side) * side;
-    std::vector<uint32_t> face_block(nf);
-    std::vector<std::vector<uint32_t>> block_faces(nb);
-    for (auto f : dense.faces()) {
-      Point a, b, c;
-      face_points(dense, f, a, b, c);
-      const Point g = (a + b + c) / 3.0;
-      const int bx = std::clamp(int((g[0] - xmin) / cw), 0, side - 1);
-      const int by = std::clamp(int((g[1] - ymin) / ch), 0, side - 1);
-      face_block[f.idx()] = uint32_t(by * side + bx);
-      block_faces[face_block[f.idx()]].push_back(uint32_t(f.idx()));
-    }
-    // A vertex is on a border when its faces are in more than one block.
-    constexpr uint32_t kMany = UINT32_MAX;
-    std::vector<uint32_t> vblock(dense.n_vertices(), kMany - 1);
-    for (auto f : dense.faces())
-      for (auto v : dense.fv_range(f)) {
-        uint32_t& b = vblock[v.idx()];
-        if (b == kMany - 1)
-          b = face_block[f.idx()];
-        else if (b != face_block[f.idx()])
-          b = kMany;
-      }
-    struct BlockOut {
-      std::vector<Point> new_points;              // vertices not on a block border
-      std::vector<std::array<int64_t, 3>> faces;  // >= 0: dense vertex index; < 0: -1 - new index
-      std::vector<Points> carried;
-      std::size_t creases = 0;
-    };
+    auto t0 = Clock::now();
+    const BlockGrid grid = cut_into_blocks(dense, side);
+    const std::vector<uint32_t> vblock = vertex_blocks(dense, grid.face_block);
+    const std::size_t nb = grid.block_faces.size();
     std::vector<BlockOut> outs(nb);
+    tbb::task_arena arena(threads);
     arena.execute([&] {
       tbb::parallel_for(std::size_t(0), nb, std::size_t(1), [&](std::size_t b) {
-        const auto& fl = block_faces[b];
-        if (fl.empty()) return;
-        BlockOut& o = outs[b];
-        Mesh m;
-        OpenMesh::VPropHandleT<int64_t> gid;
-        m.add_property(gid);
-        std::unordered_map<uint32_t, Mesh::VertexHandle> vmap;
-        vmap.reserve(fl.size());
-        bool ok = true;
-        for (uint32_t fi : fl) {
-          Mesh::VertexHandle fvh[3];
-          int k = 0;
-          for (auto v : dense.fv_range(Mesh::FaceHandle(int(fi)))) {
-            auto it = vmap.find(uint32_t(v.idx()));
-            if (it == vmap.end()) {
-              it = vmap.emplace(uint32_t(v.idx()), m.add_vertex(dense.point(v))).first;
-              m.property(gid, it->second) = v.idx();
-            }
-            fvh[k++] = it->second;
-          }
-          if (!m.add_face(fvh[0], fvh[1], fvh[2]).is_valid()) {
-            ok = false;
-            break;
-          }
-        }
-        if (!ok) {  // a block OpenMesh cannot hold on its own: its faces go to the final pass as they are
-          for (uint32_t fi : fl) {
-            std::array<int64_t, 3> t{};
-            int k = 0;
-            for (auto v : dense.fv_range(Mesh::FaceHandle(int(fi)))) t[k++] = v.idx();
-            o.faces.push_back(t);
-          }
-          o.carried.assign(fl.size(), Points());
-          return;
-        }
-        request_status(m);
-        for (auto v : m.vertices())
-          if (vblock[m.property(gid, v)] == kMany) m.status(v).set_locked(true);
-        o.creases = mark_creases(m, params.crease_angle_deg);
-        decimate(m, params, r.max_error, nullptr, o.carried);
-        std::vector<int64_t> idx(m.n_vertices());
-        for (auto v : m.vertices()) {
-          if (m.status(v).locked()) {
-            idx[v.idx()] = m.property(gid, v);
-          } else {
-            idx[v.idx()] = -1 - int64_t(o.new_points.size());
-            o.new_points.push_back(m.point(v));
-          }
-        }
-        for (auto f : m.faces()) {
-          std::array<int64_t, 3> t{};
-          int k = 0;
-          for (auto v : m.fv_range(f)) t[k++] = idx[v.idx()];
-          o.faces.push_back(t);
-        }
+        if (!grid.block_faces[b].empty()) outs[b] = simplify_block(dense, grid.block_faces[b], vblock, params, r.max_error);
       });
     });
     r.seconds_blocks = seconds_since(t0);
     r.blocks = nb;
-    // Stitch: border vertices are shared by position index, block vertices appended.
+    // Stitch, then a second pass over the whole (already small) mesh: nothing locked, the first
+    // pass's removed vertices still carried, so the bound holds for both passes together.
     t0 = Clock::now();
-    TriangleSoup joined;
-    std::vector<int64_t> border_id(dense.n_vertices(), -1);
-    std::size_t total_faces = 0;
-    for (const BlockOut& o : outs) total_faces += o.faces.size();
-    joined.triangles.reserve(total_faces);
     std::vector<Points> seed;
-    seed.reserve(total_faces);
-    for (BlockOut& o : outs) {
-      r.crease_edges += o.creases;
-      const std::size_t base = joined.positions.size();
-      for (const Point& q : o.new_points) joined.positions.push_back({q[0], q[1], q[2]});
-      for (std::size_t i = 0; i < o.faces.size(); ++i) {
-        Tri t{};
-        for (int k = 0; k < 3; ++k) {
-          const int64_t g = o.faces[i][k];
-          if (g < 0) {
-            t[k] = uint32_t(base + std::size_t(-1 - g));
-          } else {
-            if (border_id[g] < 0) {
-              border_id[g] = int64_t(joined.positions.size());
-              const Point& q = dense.point(Mesh::VertexHandle(int(g)));
-              joined.positions.push_back({q[0], q[1], q[2]});
-            }
-            t[k] = uint32_t(border_id[g]);
-          }
-        }
-        joined.triangles.push_back(t);
-        seed.push_back(std::move(o.carried[i]));
-      }
-      o = BlockOut();
-    }
-    std::vector<int64_t>().swap(border_id);
-    // Second pass over the whole (already small) mesh: nothing locked, the first pass's removed
-    // vertices still carried, so the bound holds for both passes together.
-    work = mesh_from_soup(joined);
-    joined = TriangleSoup();
-    request_status(work);
-    mark_creases(work, params.crease_angle_deg);
+    work = mesh_from_soup(stitch_blocks(dense, outs, seed, r.crease_edges));
+    prepare(work, params.crease_angle_deg);
     decimate(work, params, r.max_error, &seed, carried);
     r.seconds_final = seconds_since(t0);
   }

@@ -1,4 +1,5 @@
 /// Roof-driven LoD2.2 models (see roof_driven.hpp and docs/lod.md).
+#include "core/hash.hpp"
 #include "lod/roof_driven.hpp"
 #include "lod/roof_partition.hpp"
 
@@ -97,24 +98,18 @@ struct Candidate {
   std::vector<uint8_t> occ;  // support pixels
 };
 
-double cell_area(const Partition& part, int c) {
-  Ring2 r;
-  for (int v : part.cells[c]) r.push_back(part.vertices[v]);
-  return ring_area(r);
-}
-
-uint64_t dkey(int u, int v) { return (uint64_t(uint32_t(u)) << 32) | uint32_t(v); }
+using hash_detail::edge_key;
 
 /// Merges ring r2 into r1 when they share exactly one contiguous chain of edges and touch
 /// nowhere else (the union of two disks glued along one arc is a disk). Returns false otherwise.
 bool merge_rings(std::vector<int>& r1, const std::vector<int>& r2) {
   const std::size_t n1 = r1.size(), n2 = r2.size();
   std::set<uint64_t> e2;
-  for (std::size_t i = 0; i < n2; ++i) e2.insert(dkey(r2[i], r2[(i + 1) % n2]));
+  for (std::size_t i = 0; i < n2; ++i) e2.insert(edge_key(r2[i], r2[(i + 1) % n2]));
   std::vector<char> mark(n1, 0);
   std::size_t marked = 0;
   for (std::size_t i = 0; i < n1; ++i)
-    if (e2.count(dkey(r1[(i + 1) % n1], r1[i]))) { mark[i] = 1; ++marked; }
+    if (e2.count(edge_key(r1[(i + 1) % n1], r1[i]))) { mark[i] = 1; ++marked; }
   if (marked == 0 || marked == n1) return false;
   std::size_t runs = 0, s = 0;
   for (std::size_t i = 0; i < n1; ++i)
@@ -542,11 +537,11 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
   {
     std::map<uint64_t, int> eg;
     for (int gi : alive)
-      for (std::size_t i = 0; i < rings[gi].size(); ++i) eg[dkey(rings[gi][i], rings[gi][(i + 1) % rings[gi].size()])] = gi;
+      for (std::size_t i = 0; i < rings[gi].size(); ++i) eg[edge_key(rings[gi][i], rings[gi][(i + 1) % rings[gi].size()])] = gi;
     for (int gi : alive) {
       for (std::size_t i = 0; i < rings[gi].size(); ++i) {
         const int u = rings[gi][i], v = rings[gi][(i + 1) % rings[gi].size()];
-        auto it = eg.find(dkey(v, u));
+        auto it = eg.find(edge_key(v, u));
         if (it == eg.end() || it->second == gi) continue;
         const int hi = it->second;
         const double du = zof(gi, u) - zof(hi, u), dv = zof(gi, v) - zof(hi, v);
@@ -558,9 +553,9 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
         auto& hr = rings[hi];
         for (std::size_t k = 0; k < hr.size(); ++k)
           if (hr[k] == v && hr[(k + 1) % hr.size()] == u) { hr.insert(hr.begin() + std::ptrdiff_t(k + 1), x); break; }
-        eg.erase(dkey(u, v));
-        eg.erase(dkey(v, u));
-        eg[dkey(u, x)] = gi; eg[dkey(x, v)] = gi; eg[dkey(v, x)] = hi; eg[dkey(x, u)] = hi;
+        eg.erase(edge_key(u, v));
+        eg.erase(edge_key(v, u));
+        eg[edge_key(u, x)] = gi; eg[edge_key(x, v)] = gi; eg[edge_key(v, x)] = hi; eg[edge_key(x, u)] = hi;
       }
     }
   }
@@ -595,7 +590,7 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
   std::map<uint64_t, int> edge_group;
   for (int gi : alive)
     for (std::size_t i = 0; i < rings[gi].size(); ++i)
-      edge_group[dkey(rings[gi][i], rings[gi][(i + 1) % rings[gi].size()])] = gi;
+      edge_group[edge_key(rings[gi][i], rings[gi][(i + 1) % rings[gi].size()])] = gi;
   for (int gi : alive) {
     std::vector<int> poly;
     for (int v : rings[gi]) poly.push_back(corner(v, level(v, zof(gi, v))));
@@ -612,7 +607,7 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     const auto& r = rings[gi];
     for (std::size_t i = 0; i < r.size(); ++i) {
       const int u = r[i], v = r[(i + 1) % r.size()];
-      auto it = edge_group.find(dkey(v, u));
+      auto it = edge_group.find(edge_key(v, u));
       const double hu = zof(gi, u), hv = zof(gi, v);
       double lu = ground_z, lv = ground_z;
       if (it != edge_group.end()) {

@@ -128,6 +128,22 @@ void expect_valid(const owt::BuildingModel& m) {
   EXPECT_GT(v, 0);
 }
 
+/// The checks of a one-building scene: `m` has `status`, was made roof-driven, is a valid
+/// solid, has `volume` within the relative `tolerance`, and is within 0.12 m rms of its
+/// building's faces: surface -> model always, model -> surface when `all_walls_captured` (a
+/// wall the capture lacks is in the model, not in the surface).
+void expect_roof_driven_model(const owt::TriangleSoup& soup, const Result& r, const owt::BuildingModel& m,
+                              owt::ModelStatus status, double volume, double tolerance,
+                              bool all_walls_captured = true) {
+  ASSERT_EQ(m.status, status) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
+  expect_valid(m);
+  EXPECT_NEAR(m.volume, volume, tolerance * volume);
+  const auto d = model_distance(soup, r, m);
+  if (all_walls_captured) EXPECT_LT(d.a_to_b.rms, 0.12);
+  EXPECT_LT(d.b_to_a.rms, 0.12);
+}
+
 /// The largest model (by volume).
 const owt::BuildingModel& largest(const Result& r) {
   return *std::max_element(r.models.begin(), r.models.end(),
@@ -232,14 +248,7 @@ TEST(RoofDriven, FlatRoofWithRooftopTank) {
   const Result r = reconstruct(soup, -8, -8, 20, 18);
   ASSERT_EQ(r.models.size(), 1u);
   const auto& m = r.models[0];
-  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = 12 * 10 * 6 + 2.4 * 2.4 * 2;
-  EXPECT_NEAR(m.volume, v, 0.04 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.a_to_b.rms, 0.12);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, 12 * 10 * 6 + 2.4 * 2.4 * 2, 0.04));
   // tank top as its own roof polygon at 8 m
   int tank_tops = 0;
   for (std::size_t p = 0; p < m.polygons.size(); ++p) {
@@ -260,14 +269,7 @@ TEST(RoofDriven, LShapedFlatRoof) {
   const Result r = reconstruct(soup, -8, -8, 22, 20);
   ASSERT_EQ(r.models.size(), 1u);
   const auto& m = r.models[0];
-  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = (14 * 6 + 6 * 6) * 7.0;
-  EXPECT_NEAR(m.volume, v, 0.04 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.a_to_b.rms, 0.12);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, (14 * 6 + 6 * 6) * 7.0, 0.04));
   EXPECT_EQ(m.polygons.size(), 8u);  // roof, 6 walls, ground
 }
 
@@ -282,14 +284,8 @@ TEST(RoofDriven, GableRoof) {
   const Result r = reconstruct(soup, -8, -8, 20, 16);
   ASSERT_EQ(r.models.size(), 1u);
   const auto& m = r.models[0];
-  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = 12 * 8.4 * 4 + 0.5 * 8.4 * 3 * 12;
-  EXPECT_NEAR(m.volume, v, 0.04 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.a_to_b.rms, 0.12);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  ASSERT_NO_FATAL_FAILURE(
+      expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, 12 * 8.4 * 4 + 0.5 * 8.4 * 3 * 12, 0.04));
   EXPECT_EQ(m.polygons.size(), 7u);  // 2 roofs, 2 long walls, 2 gable pentagons, ground
 }
 
@@ -373,13 +369,8 @@ TEST(RoofDriven, BuildingCutByMeshEdgeIsPartial) {
   const Result r = reconstruct(soup, -8, -8, 8, 16);
   ASSERT_EQ(r.models.size(), 1u);
   const auto& m = r.models[0];
-  ASSERT_EQ(m.status, owt::ModelStatus::partial) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = 7.9 * 8 * 6;
-  EXPECT_NEAR(m.volume, v, 0.05 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  // The cut face closing the model at the mesh edge is no captured wall.
+  ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::partial, 7.9 * 8 * 6, 0.05, false));
   EXPECT_LE(m.polygons.size(), 6u);
   // With the stitching first the status is partial as well.
   const Result s = reconstruct(soup, -8, -8, 8, 16, true);
@@ -399,12 +390,6 @@ TEST(RoofDriven, WallsMostlyMissing) {
   const Result r = reconstruct(soup, -8, -8, 20, 17);
   ASSERT_GE(r.models.size(), 1u);
   const auto& m = largest(r);
-  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = 12 * 9 * 6;
-  EXPECT_NEAR(m.volume, v, 0.05 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, 12 * 9 * 6, 0.05, false));
   EXPECT_EQ(m.polygons.size(), 6u);
 }

@@ -32,13 +32,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-}  // namespace
-
-std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<int, 2>>& page_sizes,
-                        const Source& src, const TextureParams& params, BakeStats* stats_out) {
-  const TriangleSoup& source = src.soup();
-  const std::vector<Image>& source_textures = src.textures();
-  auto t0 = std::chrono::steady_clock::now();
+void check_bake_inputs(const TriangleSoup& dst, const std::vector<std::array<int, 2>>& page_sizes) {
   const std::size_t nf = dst.num_faces();
   if (!dst.has_uvs() || dst.corner_uvs.size() != 3 * nf) throw UsageError("bake: destination has no per-corner UVs");
   if (dst.face_material.size() != nf) throw UsageError("bake: destination has no per-face page index");
@@ -47,14 +41,11 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
   for (const Tri& t : dst.triangles)
     for (uint32_t v : t)
       if (v >= dst.num_vertices()) throw UsageError("bake: destination has an out-of-range vertex index");
-  const double dist = params.ray_distance > 0 ? params.ray_distance : 4.0 * params.texel_size + 0.25;
+}
 
-  tbb::task_arena arena(tex::thread_count(params.threads));
-  BakeStats stats;
-  // The source's one BVH (built on the first bake of the run, shared afterwards).
-  const RayCaster* caster = &src.caster();
-  stats.seconds_bvh = seconds_since(t0);
-  // Unit normal per destination face (float: it only aims the rays).
+/// Unit normal per destination face (float: it only aims the rays).
+std::vector<Vec3> face_normals(const TriangleSoup& dst, tbb::task_arena& arena) {
+  const std::size_t nf = dst.num_faces();
   std::vector<Vec3> fnormal(nf);
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nf, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -62,16 +53,165 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
         fnormal[f] = normalized(triangle_area_vector(dst.corner(f, 0), dst.corner(f, 1), dst.corner(f, 2)));
     });
   });
+  return fnormal;
+}
+
+/// The faces of page `p` (height H texels) per row band of kBand rows: binned in parallel over
+/// face ranges, merged in face order.
+std::vector<std::vector<uint32_t>> faces_by_band(const TriangleSoup& dst, std::size_t p, int H, tbb::task_arena& arena) {
+  const std::size_t nf = dst.num_faces();
+  const int nbands = (H + kBand - 1) / kBand;
+  std::vector<std::vector<uint32_t>> band_faces(static_cast<std::size_t>(nbands));
+  const std::size_t chunk = 1 << 16, nchunks = (nf + chunk - 1) / chunk;
+  std::vector<std::vector<std::pair<int, uint32_t>>> part(nchunks);  // (band, face)
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t(0), nchunks, [&](std::size_t c) {
+      for (std::size_t f = c * chunk; f < std::min(nf, (c + 1) * chunk); ++f) {
+        if (dst.face_material[f] != int32_t(p)) continue;
+        double y0 = INFINITY, y1 = -INFINITY;
+        for (int k = 0; k < 3; ++k) {
+          double Y = (1.0 - dst.corner_uvs[3 * f + k].v) * H;
+          y0 = std::min(y0, Y), y1 = std::max(y1, Y);
+        }
+        if (!(y1 >= 0 && y0 <= H)) continue;
+        int b0 = std::max(0, int(std::floor(y0)) / kBand), b1 = std::min(nbands - 1, int(std::floor(y1)) / kBand);
+        for (int b = b0; b <= b1; ++b) part[c].push_back({b, uint32_t(f)});
+      }
+    });
+  });
+  for (auto& pc : part)
+    for (auto& [b, f] : pc) band_faces[std::size_t(b)].push_back(f);
+  return band_faces;
+}
+
+/// Per-thread scratch of a band (texel -> face, barycentrics) and of a ray batch.
+struct Scratch {
+  std::vector<int32_t> face;
+  std::vector<std::array<float, 2>> bary;
+  std::vector<uint32_t> idx;
+  std::vector<Vec3> pts, nrm;
+  std::vector<RayHit> hit;
+};
+
+/// Rasterises `faces` in UV space over rows [row0, row1) of a W x H page: per texel of the band
+/// (row-major from row0) the face covering its centre (-1 = none) and its barycentrics.
+void rasterize_band(const TriangleSoup& dst, const std::vector<uint32_t>& faces, int W, int H, int row0, int row1,
+                    std::vector<int32_t>& face, std::vector<std::array<float, 2>>& bary) {
+  face.assign(std::size_t(W) * (row1 - row0), -1);
+  bary.resize(face.size());
+  for (uint32_t f : faces) {
+    double X[3], Y[3];
+    for (int k = 0; k < 3; ++k) {
+      X[k] = dst.corner_uvs[3 * f + k].u * double(W);
+      Y[k] = (1.0 - dst.corner_uvs[3 * f + k].v) * double(H);
+    }
+    double area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]);
+    if (!(std::fabs(area) > 1e-12)) continue;
+    double inv = 1.0 / area;
+    int xa = std::max(0, int(std::floor(std::min({X[0], X[1], X[2]}) - 0.5)));
+    int xb = std::min(W - 1, int(std::ceil(std::max({X[0], X[1], X[2]}) - 0.5)));
+    int ya = std::max(row0, int(std::floor(std::min({Y[0], Y[1], Y[2]}) - 0.5)));
+    int yb = std::min(row1 - 1, int(std::ceil(std::max({Y[0], Y[1], Y[2]}) - 0.5)));
+    const double eps = -1e-6;
+    // Barycentrics are affine in the texel position: step them along the row.
+    const double d1x = (Y[2] - Y[0]) * inv, d2x = -(Y[1] - Y[0]) * inv;
+    for (int y = ya; y <= yb; ++y) {
+      double px = xa + 0.5, py = y + 0.5;
+      double w1 = ((px - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (py - Y[0])) * inv;
+      double w2 = ((X[1] - X[0]) * (py - Y[0]) - (px - X[0]) * (Y[1] - Y[0])) * inv;
+      std::size_t i = std::size_t(y - row0) * W + xa;
+      for (int x = xa; x <= xb; ++x, ++i, w1 += d1x, w2 += d2x) {
+        if (w1 < eps || w2 < eps || 1.0 - w1 - w2 < eps) continue;
+        face[i] = int32_t(f);
+        bary[i] = {float(w1), float(w2)};
+      }
+    }
+  }
+}
+
+/// What bake_band needs besides the band: the destination, its face normals, the source and
+/// its ray caster, the parameters and the ray reach.
+struct BakeInputs {
+  const TriangleSoup& dst;
+  const std::vector<Vec3>& fnormal;
+  const Source& src;
+  const RayCaster& caster;
+  const TextureParams& params;
+  double dist;
+};
+
+/// Bakes rows [row0, row1) of page `img`: background, then for every texel covered by one of
+/// `faces` two rays along the face normal, the source texture sampled at the nearest hit
+/// (`mask` set there). Rays go in batches of texels in row order (neighbouring rays, coherent
+/// packets). Adds the covered texels and the hits to `texels` / `hits`.
+void bake_band(const BakeInputs& in, const std::vector<uint32_t>& faces, int row0, int row1, Image& img,
+               std::vector<uint8_t>& mask, Scratch& sc, std::atomic<std::size_t>& texels,
+               std::atomic<std::size_t>& hits) {
+  const TriangleSoup& dst = in.dst;
+  const TextureParams& params = in.params;
+  const int W = img.width, H = img.height;
+  // Background for the band's rows (written here so the page is touched in parallel).
+  {
+    uint8_t* row = img.pixels.data() + std::size_t(row0) * W * 3;
+    for (std::size_t i = 0; i < std::size_t(W) * (row1 - row0); ++i)
+      for (int c = 0; c < 3; ++c) row[3 * i + c] = params.background[c];
+  }
+  rasterize_band(dst, faces, W, H, row0, row1, sc.face, sc.bary);
+  const std::vector<int32_t>& face = sc.face;
+  sc.idx.clear();
+  sc.pts.clear();
+  sc.nrm.clear();
+  sc.hit.resize(kBatch);
+  std::size_t local_texels = 0, local_hits = 0;
+  auto flush = [&] {
+    in.caster.nearest_both_ways(sc.pts.data(), sc.nrm.data(), sc.pts.size(), in.dist, params.packets, sc.hit.data());
+    for (std::size_t j = 0; j < sc.pts.size(); ++j) {
+      const RayHit& h = sc.hit[j];
+      if (h.face < 0) continue;
+      auto c = sample_texture(in.src.soup(), in.src.textures(), std::size_t(h.face),
+                              {1.0 - double(h.b1) - double(h.b2), double(h.b1), double(h.b2)});
+      std::size_t gi = sc.idx[j] + std::size_t(row0) * W;
+      uint8_t* px = img.pixels.data() + 3 * gi;
+      for (int k = 0; k < 3; ++k) px[k] = uint8_t(std::clamp(c[k], 0.f, 1.f) * 255.f + 0.5f);
+      mask[gi] = 1;
+      ++local_hits;
+    }
+    sc.idx.clear();
+    sc.pts.clear();
+    sc.nrm.clear();
+  };
+  for (std::size_t i = 0; i < face.size(); ++i) {
+    if (face[i] < 0) continue;
+    std::size_t f = std::size_t(face[i]);
+    double b1 = sc.bary[i][0], b2 = sc.bary[i][1], b0 = 1.0 - b1 - b2;
+    sc.idx.push_back(uint32_t(i));
+    sc.pts.push_back(dst.corner(f, 0) * b0 + dst.corner(f, 1) * b1 + dst.corner(f, 2) * b2);
+    sc.nrm.push_back(in.fnormal[f]);
+    ++local_texels;
+    if (sc.pts.size() == kBatch) flush();
+  }
+  if (!sc.pts.empty()) flush();
+  texels += local_texels;
+  hits += local_hits;
+}
+
+}  // namespace
+
+std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<int, 2>>& page_sizes,
+                        const Source& src, const TextureParams& params, BakeStats* stats_out) {
+  auto t0 = std::chrono::steady_clock::now();
+  check_bake_inputs(dst, page_sizes);
+  const double dist = params.ray_distance > 0 ? params.ray_distance : 4.0 * params.texel_size + 0.25;
+
+  tbb::task_arena arena(tex::thread_count(params.threads));
+  BakeStats stats;
+  // The source's one BVH (built on the first bake of the run, shared afterwards).
+  const RayCaster& caster = src.caster();
+  stats.seconds_bvh = seconds_since(t0);
+  const std::vector<Vec3> fnormal = face_normals(dst, arena);
+  const BakeInputs in{dst, fnormal, src, caster, params, dist};
   std::vector<Image> pages(page_sizes.size());
   std::atomic<std::size_t> texels{0}, hits{0};
-  // Per-thread scratch of a band (texel -> face, barycentrics) and of a ray batch.
-  struct Scratch {
-    std::vector<int32_t> face;
-    std::vector<std::array<float, 2>> bary;
-    std::vector<uint32_t> idx;
-    std::vector<Vec3> pts, nrm;
-    std::vector<RayHit> hit;
-  };
   tbb::enumerable_thread_specific<Scratch> scratch;
   double seconds_dilate = 0;
   for (std::size_t p = 0; p < pages.size(); ++p) {
@@ -82,108 +222,11 @@ std::vector<Image> bake(const TriangleSoup& dst, const std::vector<std::array<in
     img.channels = 3;
     img.pixels.resize(std::size_t(W) * H * 3);
     std::vector<uint8_t> mask(std::size_t(W) * H, 0);
-    const int nbands = (H + kBand - 1) / kBand;
-    // Bin faces by row band (in parallel over face ranges, merged in face order).
-    std::vector<std::vector<uint32_t>> band_faces(static_cast<std::size_t>(nbands));
-    {
-      const std::size_t chunk = 1 << 16, nchunks = (nf + chunk - 1) / chunk;
-      std::vector<std::vector<std::pair<int, uint32_t>>> part(nchunks);  // (band, face)
-      arena.execute([&] {
-        tbb::parallel_for(std::size_t(0), nchunks, [&](std::size_t c) {
-          for (std::size_t f = c * chunk; f < std::min(nf, (c + 1) * chunk); ++f) {
-            if (dst.face_material[f] != int32_t(p)) continue;
-            double y0 = INFINITY, y1 = -INFINITY;
-            for (int k = 0; k < 3; ++k) {
-              double Y = (1.0 - dst.corner_uvs[3 * f + k].v) * H;
-              y0 = std::min(y0, Y), y1 = std::max(y1, Y);
-            }
-            if (!(y1 >= 0 && y0 <= H)) continue;
-            int b0 = std::max(0, int(std::floor(y0)) / kBand), b1 = std::min(nbands - 1, int(std::floor(y1)) / kBand);
-            for (int b = b0; b <= b1; ++b) part[c].push_back({b, uint32_t(f)});
-          }
-        });
-      });
-      for (auto& pc : part)
-        for (auto& [b, f] : pc) band_faces[std::size_t(b)].push_back(f);
-    }
+    const std::vector<std::vector<uint32_t>> band_faces = faces_by_band(dst, p, H, arena);
     arena.execute([&] {
-      tbb::parallel_for(0, nbands, [&](int b) {
+      tbb::parallel_for(0, int(band_faces.size()), [&](int b) {
         const int row0 = b * kBand, row1 = std::min(H, row0 + kBand);
-        Scratch& sc = scratch.local();
-        // Background for the band's rows (written here so the page is touched in parallel).
-        {
-          uint8_t* row = img.pixels.data() + std::size_t(row0) * W * 3;
-          for (std::size_t i = 0; i < std::size_t(W) * (row1 - row0); ++i)
-            for (int c = 0; c < 3; ++c) row[3 * i + c] = params.background[c];
-        }
-        std::vector<int32_t>& face = sc.face;
-        std::vector<std::array<float, 2>>& bary = sc.bary;
-        face.assign(std::size_t(W) * (row1 - row0), -1);
-        bary.resize(face.size());
-        for (uint32_t f : band_faces[std::size_t(b)]) {
-          double X[3], Y[3];
-          for (int k = 0; k < 3; ++k) {
-            X[k] = dst.corner_uvs[3 * f + k].u * double(W);
-            Y[k] = (1.0 - dst.corner_uvs[3 * f + k].v) * double(H);
-          }
-          double area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]);
-          if (!(std::fabs(area) > 1e-12)) continue;
-          double inv = 1.0 / area;
-          int xa = std::max(0, int(std::floor(std::min({X[0], X[1], X[2]}) - 0.5)));
-          int xb = std::min(W - 1, int(std::ceil(std::max({X[0], X[1], X[2]}) - 0.5)));
-          int ya = std::max(row0, int(std::floor(std::min({Y[0], Y[1], Y[2]}) - 0.5)));
-          int yb = std::min(row1 - 1, int(std::ceil(std::max({Y[0], Y[1], Y[2]}) - 0.5)));
-          const double eps = -1e-6;
-          // Barycentrics are affine in the texel position: step them along the row.
-          const double d1x = (Y[2] - Y[0]) * inv, d2x = -(Y[1] - Y[0]) * inv;
-          for (int y = ya; y <= yb; ++y) {
-            double px = xa + 0.5, py = y + 0.5;
-            double w1 = ((px - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (py - Y[0])) * inv;
-            double w2 = ((X[1] - X[0]) * (py - Y[0]) - (px - X[0]) * (Y[1] - Y[0])) * inv;
-            std::size_t i = std::size_t(y - row0) * W + xa;
-            for (int x = xa; x <= xb; ++x, ++i, w1 += d1x, w2 += d2x) {
-              if (w1 < eps || w2 < eps || 1.0 - w1 - w2 < eps) continue;
-              face[i] = int32_t(f);
-              bary[i] = {float(w1), float(w2)};
-            }
-          }
-        }
-        // Rays in batches of texels in row order (neighbouring rays, coherent packets).
-        sc.idx.clear();
-        sc.pts.clear();
-        sc.nrm.clear();
-        sc.hit.resize(kBatch);
-        std::size_t local_texels = 0, local_hits = 0;
-        auto flush = [&] {
-          caster->nearest_both_ways(sc.pts.data(), sc.nrm.data(), sc.pts.size(), dist, params.packets, sc.hit.data());
-          for (std::size_t j = 0; j < sc.pts.size(); ++j) {
-            const RayHit& h = sc.hit[j];
-            if (h.face < 0) continue;
-            auto c = sample_texture(source, source_textures, std::size_t(h.face),
-                                    {1.0 - double(h.b1) - double(h.b2), double(h.b1), double(h.b2)});
-            std::size_t gi = sc.idx[j] + std::size_t(row0) * W;
-            uint8_t* px = img.pixels.data() + 3 * gi;
-            for (int k = 0; k < 3; ++k) px[k] = uint8_t(std::clamp(c[k], 0.f, 1.f) * 255.f + 0.5f);
-            mask[gi] = 1;
-            ++local_hits;
-          }
-          sc.idx.clear();
-          sc.pts.clear();
-          sc.nrm.clear();
-        };
-        for (std::size_t i = 0; i < face.size(); ++i) {
-          if (face[i] < 0) continue;
-          std::size_t f = std::size_t(face[i]);
-          double b1 = bary[i][0], b2 = bary[i][1], b0 = 1.0 - b1 - b2;
-          sc.idx.push_back(uint32_t(i));
-          sc.pts.push_back(dst.corner(f, 0) * b0 + dst.corner(f, 1) * b1 + dst.corner(f, 2) * b2);
-          sc.nrm.push_back(fnormal[f]);
-          ++local_texels;
-          if (sc.pts.size() == kBatch) flush();
-        }
-        if (!sc.pts.empty()) flush();
-        texels += local_texels;
-        hits += local_hits;
+        bake_band(in, band_faces[std::size_t(b)], row0, row1, img, mask, scratch.local(), texels, hits);
       });
     });
     auto td = std::chrono::steady_clock::now();

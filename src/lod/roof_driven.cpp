@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -135,16 +136,11 @@ bool merge_rings(std::vector<int>& r1, const std::vector<int>& r2) {
   return true;
 }
 
-}  // namespace
-
-std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32_t>& faces,
-                              const std::vector<int32_t>& fseg, const std::vector<Plane>& planes,
-                              const BuildingRaster& R, const Ring2& footprint, double theta,
-                              double ground_z, const LodParams& prm, BuildingModel& m) {
-  if (footprint.size() < 3) return "no footprint";
-  const Grid& g = R.grid;
-  const double px_area = g.cell * g.cell;
-  // --- roof planes of the building, near-parallel ones merged ---
+/// The roof planes of building `faces` (roof segments at least roof_min_plane_area, largest
+/// first); near-parallel planes at (nearly) the same height are one plane, refitted.
+std::vector<Candidate> roof_planes(const TriangleSoup& soup, const std::vector<uint32_t>& faces,
+                                   const std::vector<int32_t>& fseg, const std::vector<Plane>& planes,
+                                   const LodParams& prm) {
   std::map<int, Candidate> by_seg;
   for (uint32_t f : faces) {
     const int s = fseg[f];
@@ -165,58 +161,65 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
   std::sort(cand.begin(), cand.end(), [](const Candidate& a, const Candidate& b) { return a.area > b.area; });
   // Near-parallel planes at (nearly) the same height are one plane, refitted (area-weighted
   // normal and centroid of their faces): they are never intersected with each other.
-  {
-    const double cmax = std::cos(prm.roof_merge_angle_deg * M_PI / 180);
-    std::vector<int> grp(cand.size());
-    std::iota(grp.begin(), grp.end(), 0);
-    const auto centroid = [&](const Candidate& c) {
-      Vec3 s{0, 0, 0};
+  const double cmax = std::cos(prm.roof_merge_angle_deg * M_PI / 180);
+  std::vector<int> grp(cand.size());
+  std::iota(grp.begin(), grp.end(), 0);
+  const auto centroid = [&](const Candidate& c) {
+    Vec3 s{0, 0, 0};
+    double a = 0;
+    for (uint32_t f : c.faces) {
+      const Vec3 p0 = soup.corner(f, 0), p1 = soup.corner(f, 1), p2 = soup.corner(f, 2);
+      const double ar = triangle_area(p0, p1, p2);
+      s += ar * (p0 + p1 + p2) / 3.0;
+      a += ar;
+    }
+    return a > 0 ? s / a : s;
+  };
+  for (std::size_t j = 1; j < cand.size(); ++j)
+    for (std::size_t i = 0; i < j; ++i) {
+      if (grp[i] != int(i)) continue;
+      if (dot(cand[i].h.normal(), cand[j].h.normal()) < cmax) continue;
+      const Vec3 cj = centroid(cand[j]);
+      if (std::abs(cand[i].h.z({cj.x, cj.y}) - cj.z) < prm.roof_merge_distance) { grp[j] = int(i); break; }
+    }
+  std::vector<Candidate> merged;
+  for (std::size_t i = 0; i < cand.size(); ++i) {
+    if (grp[i] != int(i)) continue;
+    Candidate c = std::move(cand[i]);
+    bool grew = false;
+    for (std::size_t j = i + 1; j < cand.size(); ++j)
+      if (grp[j] == int(i)) {
+        c.faces.insert(c.faces.end(), cand[j].faces.begin(), cand[j].faces.end());
+        c.area += cand[j].area;
+        grew = true;
+      }
+    if (grew) {
+      Vec3 ns{0, 0, 0}, cs{0, 0, 0};
       double a = 0;
       for (uint32_t f : c.faces) {
         const Vec3 p0 = soup.corner(f, 0), p1 = soup.corner(f, 1), p2 = soup.corner(f, 2);
-        const double ar = triangle_area(p0, p1, p2);
-        s += ar * (p0 + p1 + p2) / 3.0;
+        Vec3 av = triangle_area_vector(p0, p1, p2);
+        if (av.z < 0) av = -av;
+        ns += av;
+        const double ar = 0.5 * norm(av);
+        cs += ar * (p0 + p1 + p2) / 3.0;
         a += ar;
       }
-      return a > 0 ? s / a : s;
-    };
-    for (std::size_t j = 1; j < cand.size(); ++j)
-      for (std::size_t i = 0; i < j; ++i) {
-        if (grp[i] != int(i)) continue;
-        if (dot(cand[i].h.normal(), cand[j].h.normal()) < cmax) continue;
-        const Vec3 cj = centroid(cand[j]);
-        if (std::abs(cand[i].h.z({cj.x, cj.y}) - cj.z) < prm.roof_merge_distance) { grp[j] = int(i); break; }
-      }
-    std::vector<Candidate> merged;
-    for (std::size_t i = 0; i < cand.size(); ++i) {
-      if (grp[i] != int(i)) continue;
-      Candidate c = std::move(cand[i]);
-      bool grew = false;
-      for (std::size_t j = i + 1; j < cand.size(); ++j)
-        if (grp[j] == int(i)) {
-          c.faces.insert(c.faces.end(), cand[j].faces.begin(), cand[j].faces.end());
-          c.area += cand[j].area;
-          grew = true;
-        }
-      if (grew) {
-        Vec3 ns{0, 0, 0}, cs{0, 0, 0};
-        double a = 0;
-        for (uint32_t f : c.faces) {
-          const Vec3 p0 = soup.corner(f, 0), p1 = soup.corner(f, 1), p2 = soup.corner(f, 2);
-          Vec3 av = triangle_area_vector(p0, p1, p2);
-          if (av.z < 0) av = -av;
-          ns += av;
-          const double ar = 0.5 * norm(av);
-          cs += ar * (p0 + p1 + p2) / 3.0;
-          a += ar;
-        }
-        const Vec3 n = normalized(ns);
-        if (a > 0 && n.z > 0.2) c.h = from_plane(n, -dot(n, cs / a));
-      }
-      merged.push_back(std::move(c));
+      const Vec3 n = normalized(ns);
+      if (a > 0 && n.z > 0.2) c.h = from_plane(n, -dot(n, cs / a));
     }
-    cand.swap(merged);
+    merged.push_back(std::move(c));
   }
+  cand.swap(merged);
+  return cand;
+}
+
+/// The pixels of `footprint` and the support (pixels under its faces) of every plane, at most
+/// max_roof_planes of them; one flat roof at the median top height when there is no plane.
+/// Returns an error text when no surface lies over the footprint.
+std::string roof_supports(const TriangleSoup& soup, const BuildingRaster& R, const Ring2& footprint,
+                          const LodParams& prm, std::vector<Candidate>& cand) {
+  const Grid& g = R.grid;
   // Pixels of the footprint and their heights.
   std::vector<uint8_t> infp(g.size(), 0);
   std::vector<double> heights;
@@ -243,8 +246,16 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     c.occ.assign(g.size(), 0);
     for (std::size_t i = 0; i < g.size(); ++i) c.occ[i] = !std::isnan(t[i]) && infp[i];
   }
+  return {};
+}
 
-  // --- lines: wall traces, roof-plane intersections, roof-part boundaries ---
+/// The partition lines of the footprint (at most max_lines): wall traces, intersections of
+/// roof planes whose supports come near them, and the regularised outlines of the supports;
+/// lines close to an earlier one or to a footprint edge are dropped.
+std::vector<Line2> partition_lines(const TriangleSoup& soup, const std::vector<uint32_t>& faces,
+                                   const std::vector<int32_t>& fseg, const std::vector<Plane>& planes,
+                                   const std::vector<Candidate>& cand, const Grid& g, const Ring2& footprint,
+                                   double theta, const LodParams& prm) {
   std::vector<Line2> lines;
   std::vector<P2> line_mid;  // a point of the line inside the footprint (for deduplication)
   P2 fc{0, 0};
@@ -346,14 +357,21 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     }
   }
   if (lines.size() > std::size_t(prm.max_lines)) lines.resize(std::size_t(prm.max_lines));
+  return lines;
+}
 
-  // --- partition and labelling ---
-  Partition part = partition_footprint(footprint, lines);
+/// One plane per cell of `part` (graph cut): data term the truncated height difference to the
+/// surface over the cell, a plane leaving the building's height range at a corner of the cell
+/// excluded. `carea` receives the cell areas.
+std::vector<int> label_cells_with_planes(const Partition& part, const std::vector<Candidate>& cand,
+                                        const BuildingRaster& R, double ground_z, const LodParams& prm,
+                                        std::vector<double>& carea) {
+  const Grid& g = R.grid;
+  const double px_area = g.cell * g.cell;
   const std::size_t nc = part.cells.size(), nl = cand.size();
-  if (nc == 0) return "the footprint partition has no cells";
   const double zlo = ground_z + prm.min_roof_height, zhi = R.zmax + prm.bbox_tolerance;
   std::vector<std::vector<double>> cost(nl, std::vector<double>(nc, 0.0));
-  std::vector<double> carea(nc);
+  carea.assign(nc, 0.0);
   for (std::size_t c = 0; c < nc; ++c) {
     Ring2 r;
     for (int v : part.cells[c]) r.push_back(part.vertices[v]);
@@ -378,19 +396,14 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
         if (!(z >= zlo && z <= zhi)) { cost[l][c] += 1e6 * std::max(carea[c], px_area); break; }
       }
   }
-  std::vector<int> label = label_cells(part, cost, prm.label_smoothness);
-  if (std::getenv("OWT_LOD_DEBUG")) {
-    std::fprintf(stderr, "[rd] ground %.2f zmax %.2f footprint", ground_z, R.zmax);
-    for (const P2& q : footprint) std::fprintf(stderr, " (%.2f,%.2f)", q.x, q.y);
-    std::fprintf(stderr, "\n[rd] %zu planes:", cand.size());
-    for (const auto& c : cand) std::fprintf(stderr, " [%.3f %.3f %.2f a=%.1f]", c.h.a, c.h.b, c.h.c, c.area);
-    std::fprintf(stderr, "\n[rd] %zu lines, %zu cells; labels", lines.size(), nc);
-    for (std::size_t c = 0; c < nc; ++c) std::fprintf(stderr, " %d(%.1f)", label[c], carea[c]);
-    std::fprintf(stderr, "\n");
-  }
+  return label_cells(part, cost, prm.label_smoothness);
+}
 
-  // --- size rule: roof parts (connected cells of one plane) below roof_part_min_area join the
-  // neighbouring part with the longest shared boundary ---
+/// The size rule: roof parts (connected cells of one plane) below roof_part_min_area join the
+/// neighbouring part with the longest shared boundary.
+void absorb_small_roof_parts(const Partition& part, const std::vector<double>& carea, const LodParams& prm,
+                             std::vector<int>& label) {
+  const std::size_t nc = part.cells.size();
   for (int iter = 0; iter < 50; ++iter) {
     std::vector<int> comp(nc, -1);
     std::vector<double> comp_area;
@@ -431,15 +444,22 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     for (std::size_t c = 0; c < nc; ++c)
       if (comp[c] == small) label[c] = to;
   }
+}
 
-  // --- cells of one label merged into simple polygons ---
-  std::vector<std::vector<int>> rings;
-  std::vector<int> ring_label;
-  std::vector<int> group(nc);
+/// Cells of one label merged into simple polygons (longest shared edges first).
+struct RoofRings {
+  std::vector<std::vector<int>> rings;  // per cell: its ring of partition vertices (a group's in its first cell)
+  std::vector<int> label;               // per ring: its plane
+  std::vector<int> alive;               // the rings still there after merging
+};
+
+RoofRings merge_cells_of_one_label(const Partition& part, const std::vector<int>& label) {
+  const std::size_t nc = part.cells.size();
+  RoofRings rr;
+  auto& rings = rr.rings;
   for (std::size_t c = 0; c < nc; ++c) {
-    group[c] = int(c);
     rings.push_back(part.cells[c]);
-    ring_label.push_back(label[c]);
+    rr.label.push_back(label[c]);
   }
   std::vector<int> gparent(nc);
   std::iota(gparent.begin(), gparent.end(), 0);
@@ -466,101 +486,112 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     }
     if (!any) break;
   }
-  std::vector<int> alive;
   for (std::size_t c = 0; c < nc; ++c)
-    if (gfind(int(c)) == int(c)) alive.push_back(int(c));
-  // The outer ring (footprint with every arrangement vertex on it).
-  std::vector<int> outer;
-  {
-    std::map<int, int> next;
-    for (const auto& e : part.edges) {
-      if (e.left >= 0 && e.right < 0) next[e.u] = e.v;
-      else if (e.right >= 0 && e.left < 0) next[e.v] = e.u;
-    }
-    if (next.empty()) return "the partition has no outer boundary";
-    const int s = next.begin()->first;
-    int v = s;
-    for (std::size_t guard = 0; guard <= next.size(); ++guard) {
-      outer.push_back(v);
-      auto it = next.find(v);
-      if (it == next.end()) return "the partition's outer boundary is open";
-      v = it->second;
-      if (v == s) break;
-    }
-    if (v != s || outer.size() != next.size()) return "the partition's outer boundary is not one ring";
+    if (gfind(int(c)) == int(c)) rr.alive.push_back(int(c));
+  return rr;
+}
+
+/// The outer ring of the partition (the footprint with every arrangement vertex on it), or an
+/// error text when its outside edges are not one closed ring.
+std::string outer_ring(const Partition& part, std::vector<int>& outer) {
+  std::map<int, int> next;
+  for (const auto& e : part.edges) {
+    if (e.left >= 0 && e.right < 0) next[e.u] = e.v;
+    else if (e.right >= 0 && e.left < 0) next[e.v] = e.u;
   }
-  // Collinear vertices used by exactly two faces (counting the outside) are dropped.
-  {
-    std::map<int, int> users;
-    std::set<int> on_outer(outer.begin(), outer.end());
-    for (int gi : alive)
-      for (int v : rings[gi]) ++users[v];
-    for (int v : outer) ++users[v];
-    std::set<int> drop;
-    const auto collinear_in = [&](const std::vector<int>& r, int v, std::pair<int, int>* nb) {
-      for (std::size_t i = 0; i < r.size(); ++i)
-        if (r[i] == v) {
-          const int a = r[(i + r.size() - 1) % r.size()], b = r[(i + 1) % r.size()];
-          *nb = {std::min(a, b), std::max(a, b)};
-          const P2 pa = part.vertices[a] - part.vertices[v], pb = part.vertices[b] - part.vertices[v];
-          return std::abs(cross2(pa, pb)) <= 1e-9 * norm2(pa) * norm2(pb) && dot2(pa, pb) < 0;
-        }
-      return false;
-    };
-    for (auto [v, n] : users) {
-      if (n != 2) continue;
-      std::vector<const std::vector<int>*> rs;
-      for (int gi : alive)
-        if (std::find(rings[gi].begin(), rings[gi].end(), v) != rings[gi].end()) rs.push_back(&rings[gi]);
-      if (on_outer.count(v)) rs.push_back(&outer);
-      if (rs.size() != 2) continue;
-      std::pair<int, int> n0, n1;
-      if (collinear_in(*rs[0], v, &n0) && collinear_in(*rs[1], v, &n1) && n0 == n1) drop.insert(v);
-    }
-    // Drop non-adjacent ones only per pass would be safer; neighbours of a dropped vertex keep
-    // their own test valid because collinearity is transitive along one line.
-    const auto strip = [&](std::vector<int>& r) {
-      std::vector<int> o;
-      for (int v : r)
-        if (!drop.count(v)) o.push_back(v);
-      r.swap(o);
-    };
-    for (int gi : alive) strip(rings[gi]);
-    strip(outer);
+  if (next.empty()) return "the partition has no outer boundary";
+  const int s = next.begin()->first;
+  int v = s;
+  for (std::size_t guard = 0; guard <= next.size(); ++guard) {
+    outer.push_back(v);
+    auto it = next.find(v);
+    if (it == next.end()) return "the partition's outer boundary is open";
+    v = it->second;
+    if (v == s) break;
   }
-  // --- heights, columns and polygons ---
-  std::map<int, std::vector<double>> column;
-  const auto zof = [&](int gi, int v) { return cand[std::size_t(ring_label[gi])].h.z(part.vertices[v]); };
-  // Where the planes of two neighbouring roof polygons cross inside their shared edge (their
-  // intersection line was not a partition line: supports far from it, or the line budget), the
-  // edge is split at the crossing, in both polygons: the step wall changes side there.
-  {
-    std::map<uint64_t, int> eg;
-    for (int gi : alive)
-      for (std::size_t i = 0; i < rings[gi].size(); ++i) eg[edge_key(rings[gi][i], rings[gi][(i + 1) % rings[gi].size()])] = gi;
-    for (int gi : alive) {
-      for (std::size_t i = 0; i < rings[gi].size(); ++i) {
-        const int u = rings[gi][i], v = rings[gi][(i + 1) % rings[gi].size()];
-        auto it = eg.find(edge_key(v, u));
-        if (it == eg.end() || it->second == gi) continue;
-        const int hi = it->second;
-        const double du = zof(gi, u) - zof(hi, u), dv = zof(gi, v) - zof(hi, v);
-        if (!((du > 1e-4 && dv < -1e-4) || (du < -1e-4 && dv > 1e-4))) continue;
-        const double t = du / (du - dv);
-        const int x = int(part.vertices.size());
-        part.vertices.push_back(part.vertices[u] + t * (part.vertices[v] - part.vertices[u]));
-        rings[gi].insert(rings[gi].begin() + std::ptrdiff_t(i + 1), x);
-        auto& hr = rings[hi];
-        for (std::size_t k = 0; k < hr.size(); ++k)
-          if (hr[k] == v && hr[(k + 1) % hr.size()] == u) { hr.insert(hr.begin() + std::ptrdiff_t(k + 1), x); break; }
-        eg.erase(edge_key(u, v));
-        eg.erase(edge_key(v, u));
-        eg[edge_key(u, x)] = gi; eg[edge_key(x, v)] = gi; eg[edge_key(v, x)] = hi; eg[edge_key(x, u)] = hi;
-      }
-    }
-  }
+  if (v != s || outer.size() != next.size()) return "the partition's outer boundary is not one ring";
+  return {};
+}
+
+/// Collinear vertices used by exactly two faces (counting the outside) are dropped.
+void drop_collinear_vertices(const Partition& part, const std::vector<int>& alive, std::vector<std::vector<int>>& rings,
+                             std::vector<int>& outer) {
+  std::map<int, int> users;
+  std::set<int> on_outer(outer.begin(), outer.end());
   for (int gi : alive)
-    for (int v : rings[gi]) column[v].push_back(zof(gi, v));
+    for (int v : rings[gi]) ++users[v];
+  for (int v : outer) ++users[v];
+  std::set<int> drop;
+  const auto collinear_in = [&](const std::vector<int>& r, int v, std::pair<int, int>* nb) {
+    for (std::size_t i = 0; i < r.size(); ++i)
+      if (r[i] == v) {
+        const int a = r[(i + r.size() - 1) % r.size()], b = r[(i + 1) % r.size()];
+        *nb = {std::min(a, b), std::max(a, b)};
+        const P2 pa = part.vertices[a] - part.vertices[v], pb = part.vertices[b] - part.vertices[v];
+        return std::abs(cross2(pa, pb)) <= 1e-9 * norm2(pa) * norm2(pb) && dot2(pa, pb) < 0;
+      }
+    return false;
+  };
+  for (auto [v, n] : users) {
+    if (n != 2) continue;
+    std::vector<const std::vector<int>*> rs;
+    for (int gi : alive)
+      if (std::find(rings[gi].begin(), rings[gi].end(), v) != rings[gi].end()) rs.push_back(&rings[gi]);
+    if (on_outer.count(v)) rs.push_back(&outer);
+    if (rs.size() != 2) continue;
+    std::pair<int, int> n0, n1;
+    if (collinear_in(*rs[0], v, &n0) && collinear_in(*rs[1], v, &n1) && n0 == n1) drop.insert(v);
+  }
+  // Drop non-adjacent ones only per pass would be safer; neighbours of a dropped vertex keep
+  // their own test valid because collinearity is transitive along one line.
+  const auto strip = [&](std::vector<int>& r) {
+    std::vector<int> o;
+    for (int v : r)
+      if (!drop.count(v)) o.push_back(v);
+    r.swap(o);
+  };
+  for (int gi : alive) strip(rings[gi]);
+  strip(outer);
+}
+
+using RingHeight = std::function<double(int, int)>;  // (ring, vertex) -> height of the ring's plane there
+
+/// Where the planes of two neighbouring roof polygons cross inside their shared edge (their
+/// intersection line was not a partition line: supports far from it, or the line budget), the
+/// edge is split at the crossing, in both polygons: the step wall changes side there.
+void split_edges_at_plane_crossings(Partition& part, RoofRings& rr, const RingHeight& zof) {
+  std::map<uint64_t, int> eg;
+  for (int gi : rr.alive)
+    for (std::size_t i = 0; i < rr.rings[gi].size(); ++i) eg[edge_key(rr.rings[gi][i], rr.rings[gi][(i + 1) % rr.rings[gi].size()])] = gi;
+  for (int gi : rr.alive) {
+    for (std::size_t i = 0; i < rr.rings[gi].size(); ++i) {
+      const int u = rr.rings[gi][i], v = rr.rings[gi][(i + 1) % rr.rings[gi].size()];
+      auto it = eg.find(edge_key(v, u));
+      if (it == eg.end() || it->second == gi) continue;
+      const int hi = it->second;
+      const double du = zof(gi, u) - zof(hi, u), dv = zof(gi, v) - zof(hi, v);
+      if (!((du > 1e-4 && dv < -1e-4) || (du < -1e-4 && dv > 1e-4))) continue;
+      const double t = du / (du - dv);
+      const int x = int(part.vertices.size());
+      part.vertices.push_back(part.vertices[u] + t * (part.vertices[v] - part.vertices[u]));
+      rr.rings[gi].insert(rr.rings[gi].begin() + std::ptrdiff_t(i + 1), x);
+      auto& hr = rr.rings[hi];
+      for (std::size_t k = 0; k < hr.size(); ++k)
+        if (hr[k] == v && hr[(k + 1) % hr.size()] == u) { hr.insert(hr.begin() + std::ptrdiff_t(k + 1), x); break; }
+      eg.erase(edge_key(u, v));
+      eg.erase(edge_key(v, u));
+      eg[edge_key(u, x)] = gi; eg[edge_key(x, v)] = gi; eg[edge_key(v, x)] = hi; eg[edge_key(x, u)] = hi;
+    }
+  }
+}
+
+/// Per partition vertex: the distinct heights (ascending, 0.1 mm apart) of the roofs and the
+/// floor at it.
+std::map<int, std::vector<double>> vertex_columns(const RoofRings& rr, const std::vector<int>& outer, double ground_z,
+                                                  const RingHeight& zof) {
+  std::map<int, std::vector<double>> column;
+  for (int gi : rr.alive)
+    for (int v : rr.rings[gi]) column[v].push_back(zof(gi, v));
   for (int v : outer) column[v].push_back(ground_z);
   constexpr double kLevelTol = 1e-4;
   for (auto& [v, zs] : column) {
@@ -570,7 +601,25 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
       if (u.empty() || z - u.back() > kLevelTol) u.push_back(z);
     zs.swap(u);
   }
+  return column;
+}
+
+/// The model's polygons before merging: corners at the column levels, one roof polygon per
+/// ring, the ground polygon, and a wall wherever a ring's edge is higher than its neighbour
+/// (or the floor) on the other side.
+struct ModelPolygons {
   std::vector<Vec3> corners;
+  std::vector<std::vector<int>> polys;  // corner indices
+  std::vector<SurfaceType> types;
+  std::vector<Line2> wall_line;  // per polygon: the wall's vertical plane (outward normal), c = NaN else
+};
+
+/// Returns an error text when a roof part lies below the floor or two roof planes cross inside
+/// a cell edge.
+std::string model_polygons(const Partition& part, const RoofRings& rr, const std::vector<int>& outer,
+                           std::map<int, std::vector<double>>& column, double ground_z, const RingHeight& zof,
+                           ModelPolygons& mp) {
+  auto& corners = mp.corners;
   std::map<std::pair<int, int>, int> corner_id;
   const auto level = [&](int v, double z) {
     const auto& zs = column[v];
@@ -584,16 +633,16 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     if (ins) corners.push_back({part.vertices[v].x, part.vertices[v].y, column[v][std::size_t(lv)]});
     return it->second;
   };
-  std::vector<std::vector<int>> polys;
-  std::vector<SurfaceType> types;
-  std::vector<Line2> wall_line;  // per polygon: the wall's vertical plane (outward normal), c = NaN else
+  auto& polys = mp.polys;
+  auto& types = mp.types;
+  auto& wall_line = mp.wall_line;
   std::map<uint64_t, int> edge_group;
-  for (int gi : alive)
-    for (std::size_t i = 0; i < rings[gi].size(); ++i)
-      edge_group[edge_key(rings[gi][i], rings[gi][(i + 1) % rings[gi].size()])] = gi;
-  for (int gi : alive) {
+  for (int gi : rr.alive)
+    for (std::size_t i = 0; i < rr.rings[gi].size(); ++i)
+      edge_group[edge_key(rr.rings[gi][i], rr.rings[gi][(i + 1) % rr.rings[gi].size()])] = gi;
+  for (int gi : rr.alive) {
     std::vector<int> poly;
-    for (int v : rings[gi]) poly.push_back(corner(v, level(v, zof(gi, v))));
+    for (int v : rr.rings[gi]) poly.push_back(corner(v, level(v, zof(gi, v))));
     polys.push_back(std::move(poly));
     types.push_back(SurfaceType::roof);
   }
@@ -603,8 +652,8 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     polys.push_back(std::move(poly));
     types.push_back(SurfaceType::ground);
   }
-  for (int gi : alive) {
-    const auto& r = rings[gi];
+  for (int gi : rr.alive) {
+    const auto& r = rr.rings[gi];
     for (std::size_t i = 0; i < r.size(); ++i) {
       const int u = r[i], v = r[(i + 1) % r.size()];
       auto it = edge_group.find(edge_key(v, u));
@@ -638,6 +687,15 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
       }
     }
   }
+  return {};
+}
+
+/// Walls in one vertical plane that share an edge become one polygon (a gable end under two
+/// roof parts, a wall under roof parts split by a line); merged-away polygons are removed.
+void merge_coplanar_walls(ModelPolygons& mp) {
+  auto& polys = mp.polys;
+  auto& types = mp.types;
+  auto& wall_line = mp.wall_line;
   wall_line.resize(polys.size(), Line2{0, 0, NAN});
   for (std::size_t i = 0; i < polys.size(); ++i)
     if (types[i] != SurfaceType::wall) wall_line[i].c = NAN;
@@ -675,39 +733,44 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
     polys.swap(kp);
     types.swap(kt);
   }
-  // Corners used by exactly two polygons, between the same two neighbours in both and on their
-  // straight line, are dropped from both (the closed surface stays closed).
-  {
-    std::vector<std::vector<std::size_t>> used_by(corners.size());
-    for (std::size_t i = 0; i < polys.size(); ++i)
-      for (int c : polys[i]) used_by[std::size_t(c)].push_back(i);
-    for (bool changed = true; changed;) {
-      changed = false;
-      for (std::size_t c = 0; c < corners.size(); ++c) {
-        const auto& at = used_by[c];
-        if (at.size() != 2 || at[0] == at[1]) continue;
-        bool ok = true;
-        std::pair<int, int> nb[2];
-        std::size_t pos[2] = {0, 0};
-        for (int q = 0; q < 2 && ok; ++q) {
-          const auto& p = polys[at[q]];
-          if (p.size() <= 3) { ok = false; break; }
-          pos[q] = std::size_t(std::find(p.begin(), p.end(), int(c)) - p.begin());
-          if (pos[q] == p.size()) { ok = false; break; }
-          const int a = p[(pos[q] + p.size() - 1) % p.size()], b = p[(pos[q] + 1) % p.size()];
-          nb[q] = {std::min(a, b), std::max(a, b)};
-          const Vec3 da = corners[std::size_t(a)] - corners[c], db = corners[std::size_t(b)] - corners[c];
-          ok = norm(cross(da, db)) <= 1e-9 * norm(da) * norm(db) && dot(da, db) < 0;
-        }
-        if (!ok || nb[0] != nb[1]) continue;
-        for (int q = 0; q < 2; ++q) polys[at[q]].erase(polys[at[q]].begin() + std::ptrdiff_t(pos[q]));
-        used_by[c].clear();
-        changed = true;
+}
+
+/// Corners used by exactly two polygons, between the same two neighbours in both and on their
+/// straight line, are dropped from both (the closed surface stays closed).
+void drop_straight_corners(ModelPolygons& mp) {
+  const auto& corners = mp.corners;
+  auto& polys = mp.polys;
+  std::vector<std::vector<std::size_t>> used_by(corners.size());
+  for (std::size_t i = 0; i < polys.size(); ++i)
+    for (int c : polys[i]) used_by[std::size_t(c)].push_back(i);
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (std::size_t c = 0; c < corners.size(); ++c) {
+      const auto& at = used_by[c];
+      if (at.size() != 2 || at[0] == at[1]) continue;
+      bool ok = true;
+      std::pair<int, int> nb[2];
+      std::size_t pos[2] = {0, 0};
+      for (int q = 0; q < 2 && ok; ++q) {
+        const auto& p = polys[at[q]];
+        if (p.size() <= 3) { ok = false; break; }
+        pos[q] = std::size_t(std::find(p.begin(), p.end(), int(c)) - p.begin());
+        if (pos[q] == p.size()) { ok = false; break; }
+        const int a = p[(pos[q] + p.size() - 1) % p.size()], b = p[(pos[q] + 1) % p.size()];
+        nb[q] = {std::min(a, b), std::max(a, b)};
+        const Vec3 da = corners[std::size_t(a)] - corners[c], db = corners[std::size_t(b)] - corners[c];
+        ok = norm(cross(da, db)) <= 1e-9 * norm(da) * norm(db) && dot(da, db) < 0;
       }
+      if (!ok || nb[0] != nb[1]) continue;
+      for (int q = 0; q < 2; ++q) polys[at[q]].erase(polys[at[q]].begin() + std::ptrdiff_t(pos[q]));
+      used_by[c].clear();
+      changed = true;
     }
   }
-  // Every corner within the building's box (grown by bbox_tolerance).
-  const double tol = prm.bbox_tolerance;
+}
+
+/// An error text naming the first corner outside the building's box grown by `tol`, or empty.
+std::string corner_outside_box(const std::vector<Vec3>& corners, const BuildingRaster& R, double ground_z, double tol) {
   for (const Vec3& c : corners)
     if (c.x < R.xmin - tol || c.x > R.xmax + tol || c.y < R.ymin - tol || c.y > R.ymax + tol ||
         c.z < std::min(ground_z, R.zmin) - tol || c.z > R.zmax + tol) {
@@ -715,9 +778,47 @@ std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32
       os << "roof-driven corner (" << c.x << ", " << c.y << ", " << c.z << ") outside the building's box";
       return os.str();
     }
-  std::string err = assemble(m, corners, polys, types);
-  if (!err.empty()) return err;
   return {};
+}
+
+}  // namespace
+
+std::string roof_driven_model(const TriangleSoup& soup, const std::vector<uint32_t>& faces,
+                              const std::vector<int32_t>& fseg, const std::vector<Plane>& planes,
+                              const BuildingRaster& R, const Ring2& footprint, double theta,
+                              double ground_z, const LodParams& prm, BuildingModel& m) {
+  if (footprint.size() < 3) return "no footprint";
+  std::vector<Candidate> cand = roof_planes(soup, faces, fseg, planes, prm);
+  if (std::string err = roof_supports(soup, R, footprint, prm, cand); !err.empty()) return err;
+  const std::vector<Line2> lines = partition_lines(soup, faces, fseg, planes, cand, R.grid, footprint, theta, prm);
+  Partition part = partition_footprint(footprint, lines);
+  const std::size_t nc = part.cells.size();
+  if (nc == 0) return "the footprint partition has no cells";
+  std::vector<double> carea;
+  std::vector<int> label = label_cells_with_planes(part, cand, R, ground_z, prm, carea);
+  if (std::getenv("OWT_LOD_DEBUG")) {
+    std::fprintf(stderr, "[rd] ground %.2f zmax %.2f footprint", ground_z, R.zmax);
+    for (const P2& q : footprint) std::fprintf(stderr, " (%.2f,%.2f)", q.x, q.y);
+    std::fprintf(stderr, "\n[rd] %zu planes:", cand.size());
+    for (const auto& c : cand) std::fprintf(stderr, " [%.3f %.3f %.2f a=%.1f]", c.h.a, c.h.b, c.h.c, c.area);
+    std::fprintf(stderr, "\n[rd] %zu lines, %zu cells; labels", lines.size(), nc);
+    for (std::size_t c = 0; c < nc; ++c) std::fprintf(stderr, " %d(%.1f)", label[c], carea[c]);
+    std::fprintf(stderr, "\n");
+  }
+  absorb_small_roof_parts(part, carea, prm, label);
+  RoofRings rr = merge_cells_of_one_label(part, label);
+  std::vector<int> outer;
+  if (std::string err = outer_ring(part, outer); !err.empty()) return err;
+  drop_collinear_vertices(part, rr.alive, rr.rings, outer);
+  const RingHeight zof = [&](int gi, int v) { return cand[std::size_t(rr.label[gi])].h.z(part.vertices[v]); };
+  split_edges_at_plane_crossings(part, rr, zof);
+  std::map<int, std::vector<double>> column = vertex_columns(rr, outer, ground_z, zof);
+  ModelPolygons mp;
+  if (std::string err = model_polygons(part, rr, outer, column, ground_z, zof, mp); !err.empty()) return err;
+  merge_coplanar_walls(mp);
+  drop_straight_corners(mp);
+  if (std::string err = corner_outside_box(mp.corners, R, ground_z, prm.bbox_tolerance); !err.empty()) return err;
+  return assemble(m, mp.corners, mp.polys, mp.types);
 }
 
 }  // namespace owt::lod_detail

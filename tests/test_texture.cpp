@@ -353,8 +353,8 @@ TEST(TexturePlanes, WallsAndRoofNeverGround) {
   ASSERT_EQ(planes.size(), 5u);
   int roofs = 0, walls = 0;
   for (auto& p : planes) {
-    roofs += p.type == "roof";
-    walls += p.type == "wall";
+    roofs += p.type == owt::PlaneType::roof;
+    walls += p.type == owt::PlaneType::wall;
     EXPECT_NE(p.id, 99);
   }
   EXPECT_EQ(roofs, 1);

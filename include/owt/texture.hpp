@@ -14,6 +14,7 @@
 /// No Embree / Eigen / CGAL types appear here; the source is read through owt::Source.
 #include <owt/adjacency.hpp>
 #include <owt/image.hpp>
+#include <owt/segment.hpp>
 #include <owt/soup.hpp>
 #include <owt/source.hpp>
 
@@ -137,7 +138,7 @@ void write_textured_mesh(TexturedMesh& mesh, const std::string& dir, const std::
 /// One major plane of a building.
 struct AtlasPlane {
   int id = 0;
-  std::string type;                          ///< "wall" or "roof"
+  PlaneType type = PlaneType::wall;          ///< planes.json spells it "wall" or "roof"
   std::array<double, 4> plane{0, 0, 1, 0};   ///< nx, ny, nz, d with n·p + d = 0 (unit normal)
   double area = 0;                           ///< m² of its faces
   std::vector<uint32_t> faces;               ///< faces of the mesh that lie on it

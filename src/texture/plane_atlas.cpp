@@ -49,17 +49,123 @@ std::vector<AtlasPlane> major_planes(const TriangleSoup& mesh, const std::vector
     if (n.z < -params.roof_min_nz) continue;  // overhang soffits: neither wall nor roof
     Vec3 c = csum[id] / p.area;
     p.plane = {n.x, n.y, n.z, -dot(n, c)};
-    p.type = n.z > params.roof_min_nz ? "roof" : "wall";
+    p.type = n.z > params.roof_min_nz ? PlaneType::roof : PlaneType::wall;
     out.push_back(std::move(p));
   }
   return out;
 }
 
+namespace {
+
+/// The plane's own frame: unit normal n, u horizontal in the plane, v = n × u (up the wall or
+/// the roof slope), and the extent of the plane's non-ground faces along u and v.
+struct Frame {
+  Vec3 n, u, v;
+  double u0, u1, v0, v1;
+};
+
+Frame plane_frame(const TriangleSoup& mesh, const std::vector<int32_t>& label, const AtlasPlane& plane) {
+  Frame F;
+  F.n = normalized(Vec3{plane.plane[0], plane.plane[1], plane.plane[2]});
+  Vec3 h = cross(Vec3{0, 0, 1}, F.n);
+  F.u = norm(h) > 1e-6 ? normalized(h) : Vec3{1, 0, 0};
+  F.v = cross(F.n, F.u);  // up the wall / up the roof slope
+  F.u0 = F.v0 = INFINITY;
+  F.u1 = F.v1 = -INFINITY;
+  for (uint32_t f : plane.faces) {
+    if (f >= mesh.num_faces() || label[f] == 0) continue;
+    for (int k = 0; k < 3; ++k) {
+      Vec3 q = mesh.corner(f, k);
+      F.u0 = std::min(F.u0, dot(q, F.u)), F.u1 = std::max(F.u1, dot(q, F.u));
+      F.v0 = std::min(F.v0, dot(q, F.v)), F.v1 = std::max(F.v1, dot(q, F.v));
+    }
+  }
+  return F;
+}
+
+/// The atlas entry of a plane placed at `placed` (rect size w x h before rotation): atlas axes,
+/// not rotated, x along +u and y down the plane (-v) from the top-left corner; rotated, x along
+/// +v and y along +u from the (u0, v0) corner; `g` texels of gutter of size `t` around it.
+PlaneAtlasEntry atlas_entry(const AtlasPlane& plane, const Frame& F, const tex::PackedRect& placed,
+                            const std::array<int, 2>& size, double t, int g) {
+  PlaneAtlasEntry e;
+  e.plane = plane;
+  e.x = placed.x;
+  e.y = placed.y;
+  e.rotated = placed.rotated;
+  e.w = e.rotated ? size[1] : size[0];
+  e.h = e.rotated ? size[0] : size[1];
+  double ul = F.u0 - g * t, vl = F.v0 - g * t, vt = F.v1 + g * t;
+  double dpl = -plane.plane[3];
+  Vec3 base = F.n * dpl;  // point of the plane nearest the origin
+  Vec3 AX = e.rotated ? F.v : F.u, AY = e.rotated ? F.u : -F.v;
+  Vec3 O = e.rotated ? base + F.u * ul + F.v * vl : base + F.u * ul + F.v * vt;
+  // Remove the normal component of the u/v offsets (base lies on the plane; u, v span it).
+  e.origin = {O.x, O.y, O.z};
+  e.u = {AX.x, AX.y, AX.z};
+  e.v = {AY.x, AY.y, AY.z};
+  return e;
+}
+
+/// Renders entry `e` of plane `P` into `image` (RGBA, width W): every texel whose centre lies
+/// in one of the plane's non-ground faces gets the source colour where a ray along the plane
+/// normal (both ways, up to `dist`) hits the source, mid grey where none does; alpha 255.
+void render_plane(const TriangleSoup& mesh, const std::vector<int32_t>& label, const AtlasPlane& P,
+                  const PlaneAtlasEntry& e, const Source& src, const RayCaster& caster, double t, double dist,
+                  Image& image) {
+  const int W = image.width;
+  Vec3 O{e.origin[0], e.origin[1], e.origin[2]}, AX{e.u[0], e.u[1], e.u[2]}, AY{e.v[0], e.v[1], e.v[2]};
+  Vec3 n = normalized(Vec3{P.plane[0], P.plane[1], P.plane[2]});
+  std::vector<uint8_t> inside(std::size_t(e.w) * e.h, 0);
+  for (uint32_t f : P.faces) {
+    if (f >= mesh.num_faces() || label[f] == 0) continue;  // never a ground face
+    double X[3], Y[3];
+    for (int k = 0; k < 3; ++k) {
+      Vec3 q = mesh.corner(f, k) - O;
+      X[k] = dot(q, AX) / t;
+      Y[k] = dot(q, AY) / t;
+    }
+    double area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]);
+    if (!(std::fabs(area) > 1e-12)) continue;
+    int xa = std::max(0, int(std::floor(std::min({X[0], X[1], X[2]}))));
+    int xb = std::min(e.w - 1, int(std::ceil(std::max({X[0], X[1], X[2]}))));
+    int ya = std::max(0, int(std::floor(std::min({Y[0], Y[1], Y[2]}))));
+    int yb = std::min(e.h - 1, int(std::ceil(std::max({Y[0], Y[1], Y[2]}))));
+    for (int y = ya; y <= yb; ++y)
+      for (int x = xa; x <= xb; ++x) {
+        double px = x + 0.5, py = y + 0.5;
+        double w1 = ((px - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (py - Y[0])) / area;
+        double w2 = ((X[1] - X[0]) * (py - Y[0]) - (px - X[0]) * (Y[1] - Y[0])) / area;
+        if (w1 >= -1e-6 && w2 >= -1e-6 && 1 - w1 - w2 >= -1e-6) inside[std::size_t(y) * e.w + x] = 1;
+      }
+  }
+  std::vector<Vec3> pts, nrm;
+  std::vector<std::size_t> at;
+  for (int y = 0; y < e.h; ++y)
+    for (int x = 0; x < e.w; ++x)
+      if (inside[std::size_t(y) * e.w + x]) {
+        pts.push_back(O + AX * ((x + 0.5) * t) + AY * ((y + 0.5) * t));
+        nrm.push_back(n);
+        at.push_back(std::size_t(e.y + y) * W + std::size_t(e.x + x));
+      }
+  std::vector<RayHit> hit(pts.size());
+  caster.nearest_both_ways(pts.data(), nrm.data(), pts.size(), dist, true, hit.data());
+  for (std::size_t j = 0; j < pts.size(); ++j) {
+    uint8_t* px = image.pixels.data() + 4 * at[j];
+    std::array<float, 3> c{0.5f, 0.5f, 0.5f};
+    if (hit[j].face >= 0)
+      c = sample_texture(src.soup(), src.textures(), std::size_t(hit[j].face),
+                         {1.0 - double(hit[j].b1) - double(hit[j].b2), double(hit[j].b1), double(hit[j].b2)});
+    for (int k = 0; k < 3; ++k) px[k] = uint8_t(std::lround(std::clamp(c[k], 0.f, 1.f) * 255.f));
+    px[3] = 255;
+  }
+}
+
+}  // namespace
+
 PlaneAtlas render_plane_atlas(const TriangleSoup& mesh, const std::vector<int32_t>& label,
                               const std::vector<AtlasPlane>& planes, const Source& src,
                               const PlaneAtlasParams& params) {
-  const TriangleSoup& source = src.soup();
-  const std::vector<Image>& source_textures = src.textures();
   if (!(params.texel_size > 0)) throw UsageError("plane atlas: texel size must be > 0");
   if (params.page_size < 16 || params.page_size > 32768) throw UsageError("plane atlas: bad page size");
   if (label.size() != mesh.num_faces()) throw UsageError("plane atlas: label size differs from the face count");
@@ -67,28 +173,11 @@ PlaneAtlas render_plane_atlas(const TriangleSoup& mesh, const std::vector<int32_
   const int g = std::max(1, params.gutter);
   PlaneAtlas atlas;
   atlas.texel_size = t;
-  struct Frame {
-    Vec3 n, u, v;
-    double u0, u1, v0, v1;
-  };
+  // Each plane's frame and rectangle (with gutter), packed into one page.
   std::vector<Frame> fr(planes.size());
   std::vector<std::array<int, 2>> sizes(planes.size());
   for (std::size_t i = 0; i < planes.size(); ++i) {
-    Frame& F = fr[i];
-    F.n = normalized(Vec3{planes[i].plane[0], planes[i].plane[1], planes[i].plane[2]});
-    Vec3 h = cross(Vec3{0, 0, 1}, F.n);
-    F.u = norm(h) > 1e-6 ? normalized(h) : Vec3{1, 0, 0};
-    F.v = cross(F.n, F.u);  // up the wall / up the roof slope
-    F.u0 = F.v0 = INFINITY;
-    F.u1 = F.v1 = -INFINITY;
-    for (uint32_t f : planes[i].faces) {
-      if (f >= mesh.num_faces() || label[f] == 0) continue;
-      for (int k = 0; k < 3; ++k) {
-        Vec3 q = mesh.corner(f, k);
-        F.u0 = std::min(F.u0, dot(q, F.u)), F.u1 = std::max(F.u1, dot(q, F.u));
-        F.v0 = std::min(F.v0, dot(q, F.v)), F.v1 = std::max(F.v1, dot(q, F.v));
-      }
-    }
+    const Frame& F = fr[i] = plane_frame(mesh, label, planes[i]);
     if (!(F.u1 >= F.u0)) {
       sizes[i] = {0, 0};
       continue;
@@ -109,82 +198,15 @@ PlaneAtlas render_plane_atlas(const TriangleSoup& mesh, const std::vector<int32_
       atlas.skipped.push_back(planes[i].id);
       continue;
     }
-    const Frame& F = fr[i];
-    PlaneAtlasEntry e;
-    e.plane = planes[i];
-    e.x = placed[i].x;
-    e.y = placed[i].y;
-    e.rotated = placed[i].rotated;
-    e.w = e.rotated ? sizes[i][1] : sizes[i][0];
-    e.h = e.rotated ? sizes[i][0] : sizes[i][1];
-    // Atlas axes: not rotated, x along +u and y down the plane (-v) from the top-left corner;
-    // rotated, x along +v and y along +u from the (u0, v0) corner.
-    double ul = F.u0 - g * t, vl = F.v0 - g * t, vt = F.v1 + g * t;
-    double dpl = -planes[i].plane[3];
-    Vec3 base = F.n * dpl;  // point of the plane nearest the origin
-    Vec3 AX = e.rotated ? F.v : F.u, AY = e.rotated ? F.u : -F.v;
-    Vec3 O = e.rotated ? base + F.u * ul + F.v * vl : base + F.u * ul + F.v * vt;
-    // Remove the normal component of the u/v offsets (base lies on the plane; u, v span it).
-    e.origin = {O.x, O.y, O.z};
-    e.u = {AX.x, AX.y, AX.z};
-    e.v = {AY.x, AY.y, AY.z};
-    atlas.planes.push_back(e);
+    atlas.planes.push_back(atlas_entry(planes[i], fr[i], placed[i], sizes[i], t, g));
     keep.push_back(i);
   }
   const double dist = params.ray_distance > 0 ? params.ray_distance : 4.0 * t + 0.25;
   const RayCaster& caster = src.caster();
   tbb::task_arena arena(tex::thread_count(params.threads));
-  std::vector<uint8_t> mask(std::size_t(W) * H, 0);
   arena.execute([&] {
     tbb::parallel_for(std::size_t(0), atlas.planes.size(), [&](std::size_t pi) {
-      const PlaneAtlasEntry& e = atlas.planes[pi];
-      const AtlasPlane& P = planes[keep[pi]];
-      Vec3 O{e.origin[0], e.origin[1], e.origin[2]}, AX{e.u[0], e.u[1], e.u[2]}, AY{e.v[0], e.v[1], e.v[2]};
-      Vec3 n = normalized(Vec3{P.plane[0], P.plane[1], P.plane[2]});
-      std::vector<uint8_t> inside(std::size_t(e.w) * e.h, 0);
-      for (uint32_t f : P.faces) {
-        if (f >= mesh.num_faces() || label[f] == 0) continue;  // never a ground face
-        double X[3], Y[3];
-        for (int k = 0; k < 3; ++k) {
-          Vec3 q = mesh.corner(f, k) - O;
-          X[k] = dot(q, AX) / t;
-          Y[k] = dot(q, AY) / t;
-        }
-        double area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]);
-        if (!(std::fabs(area) > 1e-12)) continue;
-        int xa = std::max(0, int(std::floor(std::min({X[0], X[1], X[2]}))));
-        int xb = std::min(e.w - 1, int(std::ceil(std::max({X[0], X[1], X[2]}))));
-        int ya = std::max(0, int(std::floor(std::min({Y[0], Y[1], Y[2]}))));
-        int yb = std::min(e.h - 1, int(std::ceil(std::max({Y[0], Y[1], Y[2]}))));
-        for (int y = ya; y <= yb; ++y)
-          for (int x = xa; x <= xb; ++x) {
-            double px = x + 0.5, py = y + 0.5;
-            double w1 = ((px - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (py - Y[0])) / area;
-            double w2 = ((X[1] - X[0]) * (py - Y[0]) - (px - X[0]) * (Y[1] - Y[0])) / area;
-            if (w1 >= -1e-6 && w2 >= -1e-6 && 1 - w1 - w2 >= -1e-6) inside[std::size_t(y) * e.w + x] = 1;
-          }
-      }
-      std::vector<Vec3> pts, nrm;
-      std::vector<std::size_t> at;
-      for (int y = 0; y < e.h; ++y)
-        for (int x = 0; x < e.w; ++x)
-          if (inside[std::size_t(y) * e.w + x]) {
-            pts.push_back(O + AX * ((x + 0.5) * t) + AY * ((y + 0.5) * t));
-            nrm.push_back(n);
-            at.push_back(std::size_t(e.y + y) * W + std::size_t(e.x + x));
-          }
-      std::vector<RayHit> hit(pts.size());
-      caster.nearest_both_ways(pts.data(), nrm.data(), pts.size(), dist, true, hit.data());
-      for (std::size_t j = 0; j < pts.size(); ++j) {
-        uint8_t* px = atlas.image.pixels.data() + 4 * at[j];
-        std::array<float, 3> c{0.5f, 0.5f, 0.5f};
-        if (hit[j].face >= 0)
-          c = sample_texture(source, source_textures, std::size_t(hit[j].face),
-                             {1.0 - double(hit[j].b1) - double(hit[j].b2), double(hit[j].b1), double(hit[j].b2)});
-        for (int k = 0; k < 3; ++k) px[k] = uint8_t(std::lround(std::clamp(c[k], 0.f, 1.f) * 255.f));
-        px[3] = 255;
-        mask[at[j]] = 1;
-      }
+      render_plane(mesh, label, planes[keep[pi]], atlas.planes[pi], src, caster, t, dist, atlas.image);
     });
   });
   return atlas;
@@ -200,7 +222,7 @@ std::string plane_atlas_json(const PlaneAtlas& atlas) {
   nlohmann::json arr = nlohmann::json::array();
   for (const auto& e : atlas.planes) {
     arr.push_back({{"id", e.plane.id},
-                   {"type", e.plane.type},
+                   {"type", e.plane.type == PlaneType::roof ? "roof" : "wall"},
                    {"plane", e.plane.plane},
                    {"area", e.plane.area},
                    {"rect", {e.x, e.y, e.w, e.h}},

@@ -102,7 +102,7 @@ owt::SymmetricDistance model_distance(const owt::TriangleSoup& soup, const Resul
   for (std::size_t f = 0; f < soup.num_faces(); ++f)
     if (r.seg.building[f] == m.id) own.triangles.push_back(soup.triangles[f]);
   for (std::size_t p = 0; p < m.polygons.size(); ++p)
-    if (m.polygon_types[p] != "GroundSurface") owt::triangulate_polygon(m.polygons[p], vis);
+    if (m.polygon_types[p] != owt::SurfaceType::ground) owt::triangulate_polygon(m.polygons[p], vis);
   owt::DistanceParams dp;
   dp.samples_per_m2 = 20;
   const owt::SymmetricDistance d = owt::symmetric_distance(vis, own, dp);
@@ -126,6 +126,22 @@ void expect_valid(const owt::BuildingModel& m) {
   for (const auto& t : m.solid.triangles)
     v += owt::dot(m.solid.positions[t[0]] - o, owt::cross(m.solid.positions[t[1]] - o, m.solid.positions[t[2]] - o));
   EXPECT_GT(v, 0);
+}
+
+/// The checks of a one-building scene: `m` has `status`, was made roof-driven, is a valid
+/// solid, has `volume` within the relative `tolerance`, and is within 0.12 m rms of its
+/// building's faces: surface -> model always, model -> surface when `all_walls_captured` (a
+/// wall the capture lacks is in the model, not in the surface).
+void expect_roof_driven_model(const owt::TriangleSoup& soup, const Result& r, const owt::BuildingModel& m,
+                              owt::ModelStatus status, double volume, double tolerance,
+                              bool all_walls_captured = true) {
+  ASSERT_EQ(m.status, status) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
+  expect_valid(m);
+  EXPECT_NEAR(m.volume, volume, tolerance * volume);
+  const auto d = model_distance(soup, r, m);
+  if (all_walls_captured) EXPECT_LT(d.a_to_b.rms, 0.12);
+  EXPECT_LT(d.b_to_a.rms, 0.12);
 }
 
 /// The largest model (by volume).
@@ -232,18 +248,11 @@ TEST(RoofDriven, FlatRoofWithRooftopTank) {
   const Result r = reconstruct(soup, -8, -8, 20, 18);
   ASSERT_EQ(r.models.size(), 1u);
   const auto& m = r.models[0];
-  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = 12 * 10 * 6 + 2.4 * 2.4 * 2;
-  EXPECT_NEAR(m.volume, v, 0.04 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.a_to_b.rms, 0.12);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, 12 * 10 * 6 + 2.4 * 2.4 * 2, 0.04));
   // tank top as its own roof polygon at 8 m
   int tank_tops = 0;
   for (std::size_t p = 0; p < m.polygons.size(); ++p) {
-    if (m.polygon_types[p] != "RoofSurface") continue;
+    if (m.polygon_types[p] != owt::SurfaceType::roof) continue;
     double z = 0;
     for (const Vec3& q : m.polygons[p]) z += q.z / double(m.polygons[p].size());
     if (std::abs(z - 8) < 0.1) ++tank_tops;
@@ -260,14 +269,7 @@ TEST(RoofDriven, LShapedFlatRoof) {
   const Result r = reconstruct(soup, -8, -8, 22, 20);
   ASSERT_EQ(r.models.size(), 1u);
   const auto& m = r.models[0];
-  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = (14 * 6 + 6 * 6) * 7.0;
-  EXPECT_NEAR(m.volume, v, 0.04 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.a_to_b.rms, 0.12);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, (14 * 6 + 6 * 6) * 7.0, 0.04));
   EXPECT_EQ(m.polygons.size(), 8u);  // roof, 6 walls, ground
 }
 
@@ -282,14 +284,8 @@ TEST(RoofDriven, GableRoof) {
   const Result r = reconstruct(soup, -8, -8, 20, 16);
   ASSERT_EQ(r.models.size(), 1u);
   const auto& m = r.models[0];
-  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = 12 * 8.4 * 4 + 0.5 * 8.4 * 3 * 12;
-  EXPECT_NEAR(m.volume, v, 0.04 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.a_to_b.rms, 0.12);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  ASSERT_NO_FATAL_FAILURE(
+      expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, 12 * 8.4 * 4 + 0.5 * 8.4 * 3 * 12, 0.04));
   EXPECT_EQ(m.polygons.size(), 7u);  // 2 roofs, 2 long walls, 2 gable pentagons, ground
 }
 
@@ -312,7 +308,7 @@ void expect_attached(const owt::TriangleSoup& soup, const Result& r) {
   std::vector<Ring2> fps;
   for (const auto& m : r.models)
     for (std::size_t p = 0; p < m.polygons.size(); ++p)
-      if (m.polygon_types[p] == "GroundSurface") {
+      if (m.polygon_types[p] == owt::SurfaceType::ground) {
         Ring2 q;
         for (const Vec3& c : m.polygons[p]) q.push_back({c.x, c.y});
         fps.push_back(q);
@@ -330,7 +326,7 @@ void expect_attached(const owt::TriangleSoup& soup, const Result& r) {
   bool low = false, high = false;
   for (const auto& m : r.models)
     for (std::size_t p = 0; p < m.polygons.size(); ++p)
-      if (m.polygon_types[p] == "RoofSurface") {
+      if (m.polygon_types[p] == owt::SurfaceType::roof) {
         low |= std::abs(m.polygons[p][0].z - 6) < 0.1;
         high |= std::abs(m.polygons[p][0].z - 9) < 0.1;
       }
@@ -373,13 +369,8 @@ TEST(RoofDriven, BuildingCutByMeshEdgeIsPartial) {
   const Result r = reconstruct(soup, -8, -8, 8, 16);
   ASSERT_EQ(r.models.size(), 1u);
   const auto& m = r.models[0];
-  ASSERT_EQ(m.status, owt::ModelStatus::partial) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = 7.9 * 8 * 6;
-  EXPECT_NEAR(m.volume, v, 0.05 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  // The cut face closing the model at the mesh edge is no captured wall.
+  ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::partial, 7.9 * 8 * 6, 0.05, false));
   EXPECT_LE(m.polygons.size(), 6u);
   // With the stitching first the status is partial as well.
   const Result s = reconstruct(soup, -8, -8, 8, 16, true);
@@ -399,12 +390,6 @@ TEST(RoofDriven, WallsMostlyMissing) {
   const Result r = reconstruct(soup, -8, -8, 20, 17);
   ASSERT_GE(r.models.size(), 1u);
   const auto& m = largest(r);
-  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
-  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
-  expect_valid(m);
-  const double v = 12 * 9 * 6;
-  EXPECT_NEAR(m.volume, v, 0.05 * v);
-  const auto d = model_distance(soup, r, m);
-  EXPECT_LT(d.b_to_a.rms, 0.12);
+  ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, 12 * 9 * 6, 0.05, false));
   EXPECT_EQ(m.polygons.size(), 6u);
 }

@@ -386,10 +386,8 @@ Vec3 round4(const Vec3& p) {
   return {std::round(p.x * 1e4) / 1e4, std::round(p.y * 1e4) / 1e4, std::round(p.z * 1e4) / 1e4};
 }
 
-}  // namespace
-
-TileMesh build_tile(const Scene& sc, int ix, int iy) {
-  const Preset& P = sc.preset;
+/// The production tile's name ("Tile_+001_-002") and extent, with no geometry yet.
+TileMesh empty_tile(const Scene& sc, int ix, int iy) {
   TileMesh tm;
   tm.ix = ix;
   tm.iy = iy;
@@ -397,41 +395,42 @@ TileMesh build_tile(const Scene& sc, int ix, int iy) {
   std::snprintf(name, sizeof name, "Tile_%+04d_%+04d", ix, iy);
   tm.name = name;
   tm.extent = sc.tile_extent(ix, iy);
-  const auto& R = tm.extent;
-  const int tile_index = iy * P.tiles_x + ix;
-  Rng rng(hash_combine(hash_combine(sc.seed, 0x711e), uint64_t(tile_index)));
+  return tm;
+}
 
-  Builder M;
-  std::vector<Chain> chains;
-  std::vector<const std::vector<P2>*> fps;
+/// Walls and roofs of every building whose bbox comes within 1 m of R; their bottom rings and
+/// footprints go to `chains` and `fps` for the ground triangulation.
+void mesh_nearby_buildings(const Scene& sc, const std::array<double, 4>& R, Rng& rng, Builder& M,
+                           std::vector<Chain>& chains, std::vector<const std::vector<P2>*>& fps) {
   for (const Building& b : sc.buildings) {
     if (b.xmax < R[0] - 1 || b.xmin > R[2] + 1 || b.ymax < R[1] - 1 || b.ymin > R[3] + 1) continue;
-    chains.push_back(mesh_building(b, P.edge, 1.0, rng, M));
+    chains.push_back(mesh_building(b, sc.preset.edge, 1.0, rng, M));
     fps.push_back(&b.footprint);
   }
-  // crop building faces to the tile by centroid (the ground is triangulated inside R)
-  {
-    std::vector<Tri> t2;
-    std::vector<int> s2;
-    for (std::size_t f = 0; f < M.tris.size(); ++f) {
-      Vec3 c = (M.pos[M.tris[f][0]] + M.pos[M.tris[f][1]] + M.pos[M.tris[f][2]]) / 3.0;
-      if (c.x > R[0] && c.x < R[2] && c.y > R[1] && c.y < R[3]) {
-        t2.push_back(M.tris[f]);
-        s2.push_back(M.surface[f]);
-      }
-    }
-    M.tris.swap(t2);
-    M.surface.swap(s2);
-  }
-  ground_cdt(sc.terrain, R, P.edge, 1.0, rng, chains, fps, M);
+}
 
-  const std::size_t nf = M.tris.size();
-  std::vector<char> alive(nf, 1);
-  Topo T(M.tris, alive, M.pos.size());
-  // Remove pinches left by the centroid crop: keep the largest fan at each vertex.
+/// Keeps the faces whose centroid lies strictly inside R (the ground is triangulated inside R).
+void crop_by_centroid(const std::array<double, 4>& R, Builder& M) {
+  std::vector<Tri> t2;
+  std::vector<int> s2;
+  for (std::size_t f = 0; f < M.tris.size(); ++f) {
+    Vec3 c = (M.pos[M.tris[f][0]] + M.pos[M.tris[f][1]] + M.pos[M.tris[f][2]]) / 3.0;
+    if (c.x > R[0] && c.x < R[2] && c.y > R[1] && c.y < R[3]) {
+      t2.push_back(M.tris[f]);
+      s2.push_back(M.surface[f]);
+    }
+  }
+  M.tris.swap(t2);
+  M.surface.swap(s2);
+}
+
+/// Removes the pinches left by the centroid crop: at each vertex with several fans only the
+/// largest fan stays alive, until no vertex has more than one. Returns the faces removed.
+std::size_t remove_crop_pinches(const Topo& T, std::size_t nv) {
+  std::size_t removed = 0;
   for (bool changed = true; changed;) {
     changed = false;
-    for (uint32_t v = 0; v < M.pos.size(); ++v) {
+    for (uint32_t v = 0; v < nv; ++v) {
       std::vector<uint32_t> F;
       std::vector<int> fan;
       int n = T.fans(v, &F, &fan);
@@ -441,106 +440,146 @@ TileMesh build_tile(const Scene& sc, int ix, int iy) {
       int keep = int(std::max_element(size.begin(), size.end()) - size.begin());
       for (std::size_t k = 0; k < F.size(); ++k)
         if (fan[k] != keep) {
-          alive[F[k]] = 0;
-          tm.crop_fixed++;
+          T.alive[F[k]] = 0;
+          removed++;
           changed = true;
         }
     }
   }
-  auto is_roof = [&](int s) {
+  return removed;
+}
+
+/// The tile's working mesh while holes and bowties are cut into it (faces die by clearing
+/// `T.alive`), with the spots already used.
+struct Planting {
+  const Scene& sc;
+  const std::array<double, 4>& R;
+  const Builder& M;
+  const Topo& T;
+  std::vector<Vec3> planted;
+
+  /// Ground (0) or a roof face of a building.
+  bool is_roof(int s) const {
     if (s == 0) return true;
     if (s < 1000) return false;
     const Building& b = sc.buildings[s / 1000 - 1];
     return b.faces[s % 1000].type == FaceType::roof;
-  };
-  // Holes and bowties stay 2 m away from each other and from the tile border, so that each is
-  // a separate, recognisable defect.
-  std::vector<Vec3> planted;
-  auto clear_spot = [&](const Vec3& p) {
+  }
+  /// Holes and bowties stay 2 m away from each other and from the tile border, so that each
+  /// is a separate, recognisable defect.
+  bool clear_spot(const Vec3& p) const {
     if (p.x < R[0] + 2 || p.x > R[2] - 2 || p.y < R[1] + 2 || p.y > R[3] - 2) return false;
     for (const Vec3& q : planted)
       if (norm(p - q) < 2.0) return false;
     return true;
-  };
-  // Holes: union of the stars of a short path of interior vertices on ground or roofs.
+  }
+};
+
+/// One attempt at a hole: the union of the stars of a short path (1-3) of interior vertices
+/// on ground or roofs, starting at a random face. Returns the faces removed (empty when the
+/// attempt failed, with every face alive again).
+std::vector<uint32_t> try_hole(Planting& pl, Rng& rng) {
+  const Builder& M = pl.M;
+  const Topo& T = pl.T;
+  uint32_t f0 = uint32_t(rng.next() % M.tris.size());
+  if (!T.alive[f0] || !pl.is_roof(M.surface[f0])) return {};
+  uint32_t v = M.tris[f0][0];
+  if (!pl.clear_spot(M.pos[v]) || !T.interior(v)) return {};
+  std::vector<uint32_t> path{v};
+  int len = rng.range(1, 3);
+  while (int(path.size()) < len) {
+    auto F = T.faces_of(path.back());
+    uint32_t f = F[rng.next() % F.size()];
+    uint32_t w = M.tris[f][rng.range(0, 2)];
+    if (std::find(path.begin(), path.end(), w) != path.end()) continue;
+    if (!T.interior(w)) return {};
+    path.push_back(w);
+  }
+  std::vector<uint32_t> rem;
+  for (uint32_t p : path)
+    for (uint32_t f : T.faces_of(p))
+      if (std::find(rem.begin(), rem.end(), f) == rem.end()) rem.push_back(f);
+  for (uint32_t f : rem)
+    for (uint32_t w : M.tris[f])
+      if (!T.interior(w)) return {};
+  for (uint32_t f : rem) T.alive[f] = 0;
+  if (!all_manifold(T, rem)) {
+    for (uint32_t f : rem) T.alive[f] = 1;
+    return {};
+  }
+  pl.planted.push_back(M.pos[v]);
+  return rem;
+}
+
+/// The alive faces F around v in fan order: face (v, a, b) is followed by the face (v, b, c).
+/// Shorter than F when the fan is not closed.
+std::vector<uint32_t> fan_cycle(const std::vector<Tri>& tris, const std::vector<uint32_t>& F, uint32_t v) {
+  std::map<uint32_t, uint32_t> by_first;
+  for (uint32_t f : F) {
+    const Tri& t = tris[f];
+    int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
+    by_first[t[(k + 1) % 3]] = f;
+  }
+  std::vector<uint32_t> cyc{F[0]};
+  while (cyc.size() < F.size()) {
+    const Tri& t = tris[cyc.back()];
+    int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
+    auto it = by_first.find(t[(k + 2) % 3]);
+    if (it == by_first.end()) break;
+    cyc.push_back(it->second);
+  }
+  return cyc;
+}
+
+/// One attempt at a bowtie: removes two opposite faces of a closed fan (at least 5 faces) of
+/// interior vertices on the ground, starting at a random face. False (every face alive again)
+/// when the attempt failed.
+bool try_bowtie(Planting& pl, Rng& rng) {
+  const Builder& M = pl.M;
+  const Topo& T = pl.T;
+  uint32_t f0 = uint32_t(rng.next() % M.tris.size());
+  if (!T.alive[f0] || M.surface[f0] != 0) return false;
+  uint32_t v = M.tris[f0][1];
+  if (!pl.clear_spot(M.pos[v]) || !T.interior(v)) return false;
+  auto F = T.faces_of(v);
+  if (F.size() < 5) return false;
+  for (uint32_t f : F)
+    for (uint32_t w : M.tris[f])
+      if (w != v && !T.interior(w)) return false;
+  std::vector<uint32_t> cyc = fan_cycle(M.tris, F, v);
+  if (cyc.size() != F.size()) return false;
+  std::vector<uint32_t> rem{cyc[1], cyc[1 + cyc.size() / 2]};
+  for (uint32_t f : rem) T.alive[f] = 0;
+  if (T.fans(v) != 2 || !all_manifold(T, rem, v)) {
+    for (uint32_t f : rem) T.alive[f] = 1;
+    return false;
+  }
+  pl.planted.push_back(M.pos[v]);
+  return true;
+}
+
+/// Up to P.holes_per_tile holes, then up to P.bowties_per_tile bowties, 200 attempts each.
+void plant_holes_and_bowties(Planting& pl, const Preset& P, Rng& rng, TileMesh& tm) {
   for (int h = 0, attempts = 0; h < P.holes_per_tile && attempts < 200; ++attempts) {
-    uint32_t f0 = uint32_t(rng.next() % nf);
-    if (!alive[f0] || !is_roof(M.surface[f0])) continue;
-    uint32_t v = M.tris[f0][0];
-    if (!clear_spot(M.pos[v]) || !T.interior(v)) continue;
-    std::vector<uint32_t> path{v};
-    int len = rng.range(1, 3);
-    bool ok = true;
-    while (int(path.size()) < len && ok) {
-      auto F = T.faces_of(path.back());
-      uint32_t f = F[rng.next() % F.size()];
-      uint32_t w = M.tris[f][rng.range(0, 2)];
-      if (std::find(path.begin(), path.end(), w) != path.end()) continue;
-      if (!T.interior(w)) ok = false;
-      else path.push_back(w);
-    }
-    if (!ok) continue;
-    std::vector<uint32_t> rem;
-    for (uint32_t p : path)
-      for (uint32_t f : T.faces_of(p))
-        if (std::find(rem.begin(), rem.end(), f) == rem.end()) rem.push_back(f);
-    for (uint32_t f : rem)
-      for (uint32_t w : M.tris[f])
-        if (!T.interior(w)) ok = false;
-    if (!ok) continue;
-    for (uint32_t f : rem) alive[f] = 0;
-    if (!all_manifold(T, rem)) {
-      for (uint32_t f : rem) alive[f] = 1;
-      continue;
-    }
+    std::vector<uint32_t> rem = try_hole(pl, rng);
+    if (rem.empty()) continue;
     tm.hole_faces += rem.size();
     tm.holes++;
-    planted.push_back(M.pos[v]);
     ++h;
   }
-  // Bowties: remove two opposite faces of a closed fan on the ground.
   for (int h = 0, attempts = 0; h < P.bowties_per_tile && attempts < 200; ++attempts) {
-    uint32_t f0 = uint32_t(rng.next() % nf);
-    if (!alive[f0] || M.surface[f0] != 0) continue;
-    uint32_t v = M.tris[f0][1];
-    if (!clear_spot(M.pos[v]) || !T.interior(v)) continue;
-    auto F = T.faces_of(v);
-    if (F.size() < 5) continue;
-    bool ok = true;
-    for (uint32_t f : F)
-      for (uint32_t w : M.tris[f])
-        if (w != v && !T.interior(w)) ok = false;
-    if (!ok) continue;
-    // order the fan: face (v, a, b) is followed by the face (v, b, c)
-    std::map<uint32_t, uint32_t> by_first;
-    for (uint32_t f : F) {
-      const Tri& t = M.tris[f];
-      int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
-      by_first[t[(k + 1) % 3]] = f;
-    }
-    std::vector<uint32_t> cyc{F[0]};
-    while (cyc.size() < F.size()) {
-      const Tri& t = M.tris[cyc.back()];
-      int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
-      auto it = by_first.find(t[(k + 2) % 3]);
-      if (it == by_first.end()) break;
-      cyc.push_back(it->second);
-    }
-    if (cyc.size() != F.size()) continue;
-    std::vector<uint32_t> rem{cyc[1], cyc[1 + cyc.size() / 2]};
-    for (uint32_t f : rem) alive[f] = 0;
-    if (T.fans(v) != 2 || !all_manifold(T, rem, v)) {
-      for (uint32_t f : rem) alive[f] = 1;
-      continue;
-    }
+    if (!try_bowtie(pl, rng)) continue;
     tm.bowties++;
     tm.bowtie_faces += 2;
-    planted.push_back(M.pos[v]);
     ++h;
   }
-  // Compact: alive faces in order, used vertices in index order.
+}
+
+/// Copies the alive faces in order and the vertices they use in index order (rounded to
+/// 0.1 mm) into tm.clean, tm.tris and tm.surface.
+void compact_alive(const Builder& M, const std::vector<char>& alive, TileMesh& tm) {
   std::vector<int> vmap(M.pos.size(), -1);
-  for (std::size_t f = 0; f < nf; ++f)
+  for (std::size_t f = 0; f < M.tris.size(); ++f)
     if (alive[f])
       for (uint32_t v : M.tris[f]) vmap[v] = 0;
   for (std::size_t v = 0; v < M.pos.size(); ++v)
@@ -548,14 +587,18 @@ TileMesh build_tile(const Scene& sc, int ix, int iy) {
       vmap[v] = int(tm.clean.size());
       tm.clean.push_back(round4(M.pos[v]));
     }
-  for (std::size_t f = 0; f < nf; ++f)
+  for (std::size_t f = 0; f < M.tris.size(); ++f)
     if (alive[f]) {
       tm.tris.push_back({uint32_t(vmap[M.tris[f][0]]), uint32_t(vmap[M.tris[f][1]]), uint32_t(vmap[M.tris[f][2]])});
       tm.surface.push_back(M.surface[f]);
     }
-  // Flips: an exact share of the surface faces, chosen by a partial Fisher-Yates shuffle.
+}
+
+/// Flips an exact share of the surface faces, chosen by a partial Fisher-Yates shuffle; their
+/// indices go to tm.flipped, sorted.
+void flip_faces(double rate, Rng& rng, TileMesh& tm) {
   const std::size_t ns = tm.tris.size();
-  std::size_t nflip = std::size_t(std::llround(P.flip_rate * double(ns)));
+  std::size_t nflip = std::size_t(std::llround(rate * double(ns)));
   std::vector<uint32_t> order(ns);
   std::iota(order.begin(), order.end(), 0u);
   for (std::size_t k = 0; k < nflip && k < ns; ++k) {
@@ -565,7 +608,10 @@ TileMesh build_tile(const Scene& sc, int ix, int iy) {
     tm.flipped.push_back(order[k]);
   }
   std::sort(tm.flipped.begin(), tm.flipped.end());
-  // Defect blobs owned by this tile.
+}
+
+/// Appends the sinkers, then the floaters, that tile `tile_index` carries (surface code -1).
+void add_defect_blobs(const Scene& sc, int tile_index, TileMesh& tm) {
   for (const auto* list : {&sc.sinkers, &sc.floaters})
     for (const Blob& bl : *list) {
       if (bl.tile != tile_index) continue;
@@ -583,13 +629,16 @@ TileMesh build_tile(const Scene& sc, int ix, int iy) {
         tm.floater_faces += bl.tris.size();
       }
     }
-  // Vertex noise, withdrawn from the vertices of any face it would turn over.
+}
+
+/// tm.pos = tm.clean plus clamped (3 sigma) Gaussian noise, rounded to 0.1 mm; the noise is
+/// withdrawn from the vertices of any face it would turn by more than 60 degrees.
+void add_vertex_noise(double sigma, Rng& rng, TileMesh& tm) {
   tm.pos.resize(tm.clean.size());
-  const double s = P.noise_sigma;
   for (std::size_t v = 0; v < tm.clean.size(); ++v) {
     Vec3 n{rng.normal(), rng.normal(), rng.normal()};
     for (int k = 0; k < 3; ++k) n[k] = std::clamp(n[k], -3.0, 3.0);
-    tm.pos[v] = round4(tm.clean[v] + n * s);
+    tm.pos[v] = round4(tm.clean[v] + n * sigma);
   }
   for (int pass = 0; pass < 8; ++pass) {
     bool changed = false;
@@ -606,6 +655,34 @@ TileMesh build_tile(const Scene& sc, int ix, int iy) {
     }
     if (!changed) break;
   }
+}
+
+}  // namespace
+
+TileMesh build_tile(const Scene& sc, int ix, int iy) {
+  const Preset& P = sc.preset;
+  TileMesh tm = empty_tile(sc, ix, iy);
+  const auto& R = tm.extent;
+  const int tile_index = iy * P.tiles_x + ix;
+  Rng rng(hash_combine(hash_combine(sc.seed, 0x711e), uint64_t(tile_index)));
+
+  Builder M;
+  std::vector<Chain> chains;
+  std::vector<const std::vector<P2>*> fps;
+  mesh_nearby_buildings(sc, R, rng, M, chains, fps);
+  crop_by_centroid(R, M);
+  ground_cdt(sc.terrain, R, P.edge, 1.0, rng, chains, fps, M);
+
+  std::vector<char> alive(M.tris.size(), 1);
+  Topo T(M.tris, alive, M.pos.size());
+  tm.crop_fixed = remove_crop_pinches(T, M.pos.size());
+  Planting pl{sc, R, M, T, {}};
+  plant_holes_and_bowties(pl, P, rng, tm);
+  compact_alive(M, alive, tm);
+
+  flip_faces(P.flip_rate, rng, tm);
+  add_defect_blobs(sc, tile_index, tm);
+  add_vertex_noise(P.noise_sigma, rng, tm);
   return tm;
 }
 

@@ -450,6 +450,292 @@ double road_distance(const std::array<double, 5>& rd, double x, double y) {
   return std::fabs((x - rd[0]) * -rd[3] / n + (y - rd[1]) * rd[2] / n);
 }
 
+// ---------------------------------------------------------------- scene composition
+
+/// Terrain of a size_x x size_y domain: base height, a uniform slope of at most
+/// preset.max_slope in a random direction, and three value-noise octaves (no pads yet).
+Terrain make_terrain(double size_x, double size_y, const Preset& preset, Rng& rng) {
+  Terrain T;
+  T.z_base = std::round(rng.uniform(80, 320) * 100) / 100;
+  double ang = rng.uniform(0, 2 * M_PI), g = rng.uniform(0.3, 1.0) * preset.max_slope;
+  T.gx = g * std::cos(ang);
+  T.gy = g * std::sin(ang);
+  T.cx = size_x / 2;
+  T.cy = size_y / 2;
+  T.octaves = {{preset.relief, 35.0, rng.next() >> 12},
+               {0.4 * preset.relief, 15.0, rng.next() >> 12},
+               {0.1 * preset.relief, 6.0, rng.next() >> 12}};
+  return T;
+}
+
+/// Grass ground colour with one asphalt road across the domain.
+ColourFn make_ground_colour(double size_x, double size_y, Rng& rng) {
+  ColourFn G;
+  G.kind = ColourFn::ground;
+  G.seed = rng.next() >> 12;
+  G.color = {0.28 + rng.uniform(-0.03, 0.03), 0.42 + rng.uniform(-0.04, 0.04), 0.17};
+  G.color2 = {0.27, 0.27, 0.28};
+  double rx = rng.uniform(0.1, 0.9) * size_x, ry = rng.uniform(0.1, 0.9) * size_y;
+  double ra = rng.uniform(0, M_PI);
+  G.roads.push_back({rx, ry, std::cos(ra), std::sin(ra), rng.uniform(5.0, 7.0)});
+  return G;
+}
+
+constexpr double kBorderMargin = 3.0;  ///< buildings stay this far inside the domain (m)
+
+/// How many buildings to place and how: at random, or (site preset) one per inner node of a
+/// grid with nodes at multiples of preset.grid_spacing.
+struct Layout {
+  int count = 0;
+  double pad_r1 = 0;  ///< Pad::r1 of every building
+  bool grid = false;
+  int grid_nx = 0;    ///< grid nodes per row
+};
+
+Layout building_layout(const Scene& sc, Rng& rng) {
+  const Preset& preset = sc.preset;
+  Layout L;
+  L.count = rng.range(preset.min_buildings, preset.max_buildings);
+  L.pad_r1 = 4.0 + 20.0 * preset.max_slope;
+  L.grid = preset.grid_spacing > 0;
+  if (L.grid) {
+    L.grid_nx = std::max(0, int(std::ceil(sc.size_x / preset.grid_spacing)) - 1);
+    const int grid_ny = std::max(0, int(std::ceil(sc.size_y / preset.grid_spacing)) - 1);
+    L.count = L.grid_nx * grid_ny;
+    L.pad_r1 = 3.0;
+  }
+  return L;
+}
+
+/// Shape, footprint half sizes and roof of one candidate building.
+struct BuildingDraw {
+  std::string shape = "rect", roof;
+  double a = 0, b = 0;  ///< local half length and half width (m)
+  double slope = 0, eave = 0;
+};
+
+/// Draws the shape (L/T/U only with preset.complex_shapes), the half sizes (by preset), the
+/// roof (L/T/U: flat or shed) and the eave height, lowering the roof slope or the eave so
+/// that the building stays under preset.max_height.
+BuildingDraw draw_building(const Preset& preset, bool grid, Rng& br) {
+  BuildingDraw d;
+  double u = br.uniform();
+  if (preset.complex_shapes) d.shape = u < 0.4 ? "rect" : (u < 0.65 ? "L" : (u < 0.85 ? "T" : "U"));
+  double& a = d.a;
+  double& b = d.b;
+  if (preset.name == "tiny") {
+    a = br.uniform(4.0, 6.0);
+    b = br.uniform(3.0, 4.5);
+  } else if (grid) {
+    a = br.uniform(3.5, 5.5);
+    b = br.uniform(2.5, std::min(4.0, a - 0.5));
+  } else {
+    a = br.uniform(5.5, 11.0);
+    b = br.uniform(4.0, std::min(8.0, a - 1.0));
+  }
+  if (d.shape != "rect") {
+    a = std::max(a, 6.0);
+    b = std::max(b, 5.0);
+    if (preset.name == "tiny") a = std::min(a, 6.0), b = std::min(b, 5.0);
+  }
+  std::string& roof = d.roof;
+  double v = br.uniform();
+  if (d.shape == "rect") roof = v < 0.25 ? "flat" : (v < 0.55 ? "gable" : (v < 0.8 ? "hip" : "shed"));
+  else roof = v < 0.6 ? "flat" : "shed";
+  if (roof == "hip" && a - b < 1.5) roof = "gable";
+  double& slope = d.slope;
+  double& eave = d.eave;
+  slope = roof == "shed" ? br.uniform(0.1, 0.25) : br.uniform(0.45, 0.85);
+  double rise = roof == "flat" ? 0 : (roof == "shed" ? 2 * b * slope : b * slope);
+  eave = br.uniform(3.0, std::max(3.2, preset.max_height - 1.0));
+  if (eave + rise > preset.max_height) {
+    if (roof != "flat") {
+      slope = std::max(0.05, (preset.max_height - eave) / (roof == "shed" ? 2 * b : b));
+      rise = roof == "shed" ? 2 * b * slope : b * slope;
+    }
+    eave = std::min(eave, preset.max_height - rise);
+  }
+  return d;
+}
+
+/// A circle of radius R at (cx, cy) keeps `gap` from the circumcircle of every building.
+bool clear_of_buildings(const std::vector<Building>& bs, double cx, double cy, double R, double gap) {
+  for (const auto& o : bs) {
+    double Ro = 0;
+    for (const auto& p : o.footprint) Ro = std::max(Ro, std::hypot(p[0] - o.center[0], p[1] - o.center[1]));
+    if (std::hypot(cx - o.center[0], cy - o.center[1]) < R + Ro + gap) return false;
+  }
+  return true;
+}
+
+/// The footprint lies on one side of every road, 2 m clear of its edge.
+bool clear_of_roads(const std::vector<std::array<double, 5>>& roads, const std::vector<P2>& footprint) {
+  for (const auto& rd : roads) {
+    int sgn = 0;
+    for (const auto& p : footprint) {
+      double n = std::hypot(rd[2], rd[3]);
+      double across = (p[0] - rd[0]) * -rd[3] / n + (p[1] - rd[1]) * rd[2] / n;
+      int s = across > 0 ? 1 : -1;
+      if (sgn == 0) sgn = s;
+      if (s != sgn || road_distance(rd, p[0], p[1]) < 0.5 * rd[4] + 2.0) return false;
+    }
+  }
+  return true;
+}
+
+/// Wall, mortar and roof colours and the wall pattern sizes of one building.
+Style draw_style(Rng& br) {
+  Style st;
+  st.seed = br.next() >> 12;
+  const std::array<std::array<double, 3>, 4> walls = {{{0.62, 0.30, 0.22}, {0.72, 0.42, 0.30}, {0.84, 0.80, 0.70}, {0.55, 0.36, 0.28}}};
+  const std::array<std::array<double, 3>, 4> roofs = {{{0.55, 0.22, 0.16}, {0.32, 0.32, 0.34}, {0.45, 0.28, 0.2}, {0.6, 0.6, 0.58}}};
+  st.wall = walls[br.range(0, 3)];
+  // Mortar: the wall colour 40 % of the way to light grey (a recessed joint, visible but not
+  // white), so that a 2 cm bake resolves the pattern (docs/synth.md "Calibration").
+  for (int k = 0; k < 3; ++k) st.mortar[k] = st.wall[k] + kMortarBlend * (kLightMortar[k] - st.wall[k]);
+  st.roof = roofs[br.range(0, 3)];
+  st.block_w = br.uniform(0.45, 0.60);  // large-format blocks (see docs/synth.md "Calibration")
+  st.block_h = br.uniform(0.22, 0.30);
+  st.win_pitch = br.uniform(2.4, 3.4);
+  return st;
+}
+
+/// The terrain flattening around a building's footprint.
+Pad building_pad(const Building& bd, double r1) {
+  Pad pad;
+  pad.ring = bd.footprint;
+  pad.z0 = bd.base_z;
+  pad.r0 = 0.5;
+  pad.r1 = r1;
+  pad.xmin = bd.xmin;
+  pad.xmax = bd.xmax;
+  pad.ymin = bd.ymin;
+  pad.ymax = bd.ymax;
+  return pad;
+}
+
+enum class Attempt { placed, retry, give_up };
+
+/// Attempt `attempt` at building k, from its own random stream: draws the building and its
+/// position (random, or at its grid node), and adds it with its pad when it fits the domain,
+/// keeps clear of the other buildings and (before attempt 300) of the road; from attempt 300
+/// on the road is dropped instead. give_up: a grid node too close to the border.
+Attempt try_place_building(Scene& sc, const Layout& L, int k, int attempt) {
+  const Preset& preset = sc.preset;
+  const double margin = kBorderMargin;
+  Rng br(hash_combine(hash_combine(sc.seed, 0xb1d), uint64_t(k * 1000 + attempt)));
+  BuildingDraw d = draw_building(preset, L.grid, br);
+  if (d.eave < 2.8) return Attempt::retry;
+  double R = std::hypot(d.a, d.b);
+  double cx = br.uniform(margin + R, sc.size_x - margin - R), cy = br.uniform(margin + R, sc.size_y - margin - R);
+  if (L.grid) {
+    if (d.shape != "rect") d.a = std::min(d.a, 6.0), d.b = std::min(d.b, 5.0);
+    R = std::hypot(d.a, d.b);
+    cx = preset.grid_spacing * (1 + k % L.grid_nx) + br.uniform(-preset.grid_jitter, preset.grid_jitter);
+    cy = preset.grid_spacing * (1 + k / L.grid_nx) + br.uniform(-preset.grid_jitter, preset.grid_jitter);
+    if (cx - R < margin || cy - R < margin || cx + R > sc.size_x - margin || cy + R > sc.size_y - margin)
+      return Attempt::give_up;
+  }
+  if (sc.size_x - 2 * (margin + R) < 0 || sc.size_y - 2 * (margin + R) < 0) return Attempt::retry;
+  double th = br.uniform(0, 2 * M_PI);
+  Frame2 fr{cx, cy, std::cos(th), std::sin(th)};
+  if (!clear_of_buildings(sc.buildings, cx, cy, R, L.grid ? 1.0 : 2 * L.pad_r1 + 1)) return Attempt::retry;
+  Building bd =
+      make_building(int(sc.buildings.size()) + 1, d.shape, d.roof, d.a, d.b, fr, d.eave, d.slope, br, sc.terrain);
+  auto& roads = sc.ground_colour.roads;
+  const bool clear_of_road = clear_of_roads(roads, bd.footprint);
+  if (!clear_of_road && attempt < 300) return Attempt::retry;
+  if (!clear_of_road) roads.clear();  // give up the road rather than the building
+  assign_colours(bd, draw_style(br));
+  sc.terrain.pads.push_back(building_pad(bd, L.pad_r1));
+  sc.buildings.push_back(std::move(bd));
+  return Attempt::placed;
+}
+
+/// Up to 400 attempts per building; a building that finds no place is left out.
+void place_buildings(Scene& sc, const Layout& L) {
+  for (int k = 0; k < L.count; ++k)
+    for (int attempt = 0; attempt < 400; ++attempt)
+      if (try_place_building(sc, L, k, attempt) != Attempt::retry) break;
+}
+
+/// A horizontal sheet inside building b at 60 % of its eave height, centred on the footprint
+/// point farthest from the walls (0.25 m search grid).
+Blob under_roof_sinker(const Building& b, Rng& dr) {
+  Blob bl;
+  double best = -1;
+  P2 c{0, 0};
+  for (double x = b.xmin; x <= b.xmax; x += 0.25)
+    for (double y = b.ymin; y <= b.ymax; y += 0.25)
+      if (point_in_polygon(b.footprint, x, y)) {
+        double d = distance_to_polygon_boundary(b.footprint, x, y);
+        if (d > best) best = d, c = {x, y};
+      }
+  bl.kind = "under_roof";
+  bl.building = b.id;
+  bl.radius = std::min(3.5, best - 0.4);
+  bl.center = {c[0], c[1], b.base_z + 0.6 * b.eave_height};
+  sheet(bl, nullptr, 0, dr);
+  return bl;
+}
+
+/// A sheet following the terrain 0.8-1.5 m below it, preferably 5 m away from buildings.
+Blob under_ground_sinker(const Scene& sc, Rng& dr) {
+  Blob bl;
+  bl.kind = "under_ground";
+  double x = 0, y = 0;
+  for (int a = 0; a < 200; ++a) {
+    x = dr.uniform(4, sc.size_x - 4);
+    y = dr.uniform(4, sc.size_y - 4);
+    if (!near_building(sc.buildings, x, y, 5)) break;
+  }
+  bl.radius = dr.uniform(2.0, 3.0);
+  double depth = dr.uniform(0.8, 1.5);
+  bl.center = {x, y, sc.terrain.height(x, y) - depth};
+  sheet(bl, &sc.terrain, depth, dr);
+  return bl;
+}
+
+/// Floater k: a closed blob (even k) or an open patch 2.5-9 m above the terrain, preferably
+/// 1.5 m away from buildings.
+Blob floater(const Scene& sc, int k, Rng& dr) {
+  Blob bl;
+  double x = 0, y = 0;
+  for (int a = 0; a < 200; ++a) {
+    x = dr.uniform(2, sc.size_x - 2);
+    y = dr.uniform(2, sc.size_y - 2);
+    if (!near_building(sc.buildings, x, y, 1.5)) break;
+  }
+  bl.radius = dr.uniform(0.25, 0.7);
+  bl.center = {x, y, sc.terrain.height(x, y) + dr.uniform(2.5, 9.0)};
+  if (k % 2 == 0) {
+    bl.kind = "floater_closed";
+    icosphere(bl, dr);
+  } else {
+    bl.kind = "floater_open";
+    open_patch(bl, dr);
+  }
+  return bl;
+}
+
+/// preset.sinkers sinkers (alternately under a roof, cycling through the buildings, and under
+/// the ground) and preset.floaters floaters, each owned by the tile whose core holds its centre.
+void plant_blobs(Scene& sc) {
+  Rng dr(hash_combine(sc.seed, 0xdefec7));
+  for (int k = 0; k < sc.preset.sinkers; ++k) {
+    Blob bl = k % 2 == 0 && !sc.buildings.empty()
+                  ? under_roof_sinker(sc.buildings[std::size_t(k / 2) % sc.buildings.size()], dr)
+                  : under_ground_sinker(sc, dr);
+    bl.tile = sc.owner_tile(bl.center.x, bl.center.y);
+    sc.sinkers.push_back(std::move(bl));
+  }
+  for (int k = 0; k < sc.preset.floaters; ++k) {
+    Blob bl = floater(sc, k, dr);
+    bl.tile = sc.owner_tile(bl.center.x, bl.center.y);
+    sc.floaters.push_back(std::move(bl));
+  }
+}
+
 }  // namespace
 
 Scene make_scene(uint64_t seed, const Preset& preset) {
@@ -461,200 +747,13 @@ Scene make_scene(uint64_t seed, const Preset& preset) {
   Rng rng(hash_combine(seed, 0x5ce7e));
   sc.srs = "EPSG:32633";
   sc.srs_origin = {std::round(rng.uniform(380000, 620000) / 10) * 10, std::round(rng.uniform(5500000, 5900000) / 10) * 10, 0};
+  sc.terrain = make_terrain(sc.size_x, sc.size_y, preset, rng);
+  sc.ground_colour = make_ground_colour(sc.size_x, sc.size_y, rng);
 
-  Terrain& T = sc.terrain;
-  T.z_base = std::round(rng.uniform(80, 320) * 100) / 100;
-  double ang = rng.uniform(0, 2 * M_PI), g = rng.uniform(0.3, 1.0) * preset.max_slope;
-  T.gx = g * std::cos(ang);
-  T.gy = g * std::sin(ang);
-  T.cx = sc.size_x / 2;
-  T.cy = sc.size_y / 2;
-  T.octaves = {{preset.relief, 35.0, rng.next() >> 12},
-               {0.4 * preset.relief, 15.0, rng.next() >> 12},
-               {0.1 * preset.relief, 6.0, rng.next() >> 12}};
-
-  // ground colour with one road across the inset
-  ColourFn& G = sc.ground_colour;
-  G.kind = ColourFn::ground;
-  G.seed = rng.next() >> 12;
-  G.color = {0.28 + rng.uniform(-0.03, 0.03), 0.42 + rng.uniform(-0.04, 0.04), 0.17};
-  G.color2 = {0.27, 0.27, 0.28};
-  {
-    double rx = rng.uniform(0.1, 0.9) * sc.size_x, ry = rng.uniform(0.1, 0.9) * sc.size_y;
-    double ra = rng.uniform(0, M_PI);
-    G.roads.push_back({rx, ry, std::cos(ra), std::sin(ra), rng.uniform(5.0, 7.0)});
-  }
-
-  // buildings
-  int nb = rng.range(preset.min_buildings, preset.max_buildings);
-  double r1 = 4.0 + 20.0 * preset.max_slope;
-  const double margin = 3.0;
-  // Site preset: one building per inner node of a grid (nodes at multiples of grid_spacing).
-  const bool grid = preset.grid_spacing > 0;
-  int grid_nx = 0;
-  if (grid) {
-    grid_nx = std::max(0, int(std::ceil(sc.size_x / preset.grid_spacing)) - 1);
-    const int grid_ny = std::max(0, int(std::ceil(sc.size_y / preset.grid_spacing)) - 1);
-    nb = grid_nx * grid_ny;
-    r1 = 3.0;
-    G.roads.clear();
-  }
-  for (int k = 0; k < nb; ++k) {
-    bool placed = false;
-    for (int attempt = 0; attempt < 400 && !placed; ++attempt) {
-      Rng br(hash_combine(hash_combine(seed, 0xb1d), uint64_t(k * 1000 + attempt)));
-      std::string shape = "rect";
-      double u = br.uniform();
-      if (preset.complex_shapes) shape = u < 0.4 ? "rect" : (u < 0.65 ? "L" : (u < 0.85 ? "T" : "U"));
-      double a, b;
-      if (preset.name == "tiny") {
-        a = br.uniform(4.0, 6.0);
-        b = br.uniform(3.0, 4.5);
-      } else if (grid) {
-        a = br.uniform(3.5, 5.5);
-        b = br.uniform(2.5, std::min(4.0, a - 0.5));
-      } else {
-        a = br.uniform(5.5, 11.0);
-        b = br.uniform(4.0, std::min(8.0, a - 1.0));
-      }
-      if (shape != "rect") {
-        a = std::max(a, 6.0);
-        b = std::max(b, 5.0);
-        if (preset.name == "tiny") a = std::min(a, 6.0), b = std::min(b, 5.0);
-      }
-      std::string roof;
-      double v = br.uniform();
-      if (shape == "rect") roof = v < 0.25 ? "flat" : (v < 0.55 ? "gable" : (v < 0.8 ? "hip" : "shed"));
-      else roof = v < 0.6 ? "flat" : "shed";
-      if (roof == "hip" && a - b < 1.5) roof = "gable";
-      double slope = roof == "shed" ? br.uniform(0.1, 0.25) : br.uniform(0.45, 0.85);
-      double rise = roof == "flat" ? 0 : (roof == "shed" ? 2 * b * slope : b * slope);
-      double eave = br.uniform(3.0, std::max(3.2, preset.max_height - 1.0));
-      if (eave + rise > preset.max_height) {
-        if (roof != "flat") {
-          slope = std::max(0.05, (preset.max_height - eave) / (roof == "shed" ? 2 * b : b));
-          rise = roof == "shed" ? 2 * b * slope : b * slope;
-        }
-        eave = std::min(eave, preset.max_height - rise);
-      }
-      if (eave < 2.8) continue;
-      double R = std::hypot(a, b);
-      double cx = br.uniform(margin + R, sc.size_x - margin - R), cy = br.uniform(margin + R, sc.size_y - margin - R);
-      if (grid) {
-        if (shape != "rect") a = std::min(a, 6.0), b = std::min(b, 5.0);
-        R = std::hypot(a, b);
-        cx = preset.grid_spacing * (1 + k % grid_nx) + br.uniform(-preset.grid_jitter, preset.grid_jitter);
-        cy = preset.grid_spacing * (1 + k / grid_nx) + br.uniform(-preset.grid_jitter, preset.grid_jitter);
-        if (cx - R < margin || cy - R < margin || cx + R > sc.size_x - margin || cy + R > sc.size_y - margin) break;
-      }
-      if (sc.size_x - 2 * (margin + R) < 0 || sc.size_y - 2 * (margin + R) < 0) continue;
-      double th = br.uniform(0, 2 * M_PI);
-      Frame2 fr{cx, cy, std::cos(th), std::sin(th)};
-      bool ok = true;
-      for (const auto& o : sc.buildings) {
-        double Ro = 0;
-        for (const auto& p : o.footprint) Ro = std::max(Ro, std::hypot(p[0] - o.center[0], p[1] - o.center[1]));
-        if (std::hypot(cx - o.center[0], cy - o.center[1]) < R + Ro + (grid ? 1.0 : 2 * r1 + 1)) ok = false;
-      }
-      if (!ok) continue;
-      Building bd = make_building(int(sc.buildings.size()) + 1, shape, roof, a, b, fr, eave, slope, br, T);
-      bool clear_of_road = true;
-      for (const auto& rd : G.roads) {
-        int sgn = 0;
-        for (const auto& p : bd.footprint) {
-          double n = std::hypot(rd[2], rd[3]);
-          double across = (p[0] - rd[0]) * -rd[3] / n + (p[1] - rd[1]) * rd[2] / n;
-          int s = across > 0 ? 1 : -1;
-          if (sgn == 0) sgn = s;
-          if (s != sgn || road_distance(rd, p[0], p[1]) < 0.5 * rd[4] + 2.0) clear_of_road = false;
-        }
-      }
-      if (!clear_of_road && attempt < 300) continue;
-      if (!clear_of_road) G.roads.clear();  // give up the road rather than the building
-      Style st;
-      st.seed = br.next() >> 12;
-      const std::array<std::array<double, 3>, 4> walls = {{{0.62, 0.30, 0.22}, {0.72, 0.42, 0.30}, {0.84, 0.80, 0.70}, {0.55, 0.36, 0.28}}};
-      const std::array<std::array<double, 3>, 4> roofs = {{{0.55, 0.22, 0.16}, {0.32, 0.32, 0.34}, {0.45, 0.28, 0.2}, {0.6, 0.6, 0.58}}};
-      st.wall = walls[br.range(0, 3)];
-      // Mortar: the wall colour 40 % of the way to light grey (a recessed joint, visible but not
-      // white), so that a 2 cm bake resolves the pattern (docs/synth.md "Calibration").
-      for (int k = 0; k < 3; ++k) st.mortar[k] = st.wall[k] + kMortarBlend * (kLightMortar[k] - st.wall[k]);
-      st.roof = roofs[br.range(0, 3)];
-      st.block_w = br.uniform(0.45, 0.60);  // large-format blocks (see docs/synth.md "Calibration")
-      st.block_h = br.uniform(0.22, 0.30);
-      st.win_pitch = br.uniform(2.4, 3.4);
-      assign_colours(bd, st);
-      Pad pad;
-      pad.ring = bd.footprint;
-      pad.z0 = bd.base_z;
-      pad.r0 = 0.5;
-      pad.r1 = r1;
-      pad.xmin = bd.xmin;
-      pad.xmax = bd.xmax;
-      pad.ymin = bd.ymin;
-      pad.ymax = bd.ymax;
-      T.pads.push_back(pad);
-      sc.buildings.push_back(std::move(bd));
-      placed = true;
-    }
-  }
-
-  // defects: sinkers (under a roof, under the ground) and floaters
-  Rng dr(hash_combine(seed, 0xdefec7));
-  for (int k = 0; k < preset.sinkers; ++k) {
-    Blob bl;
-    if (k % 2 == 0 && !sc.buildings.empty()) {
-      const Building& b = sc.buildings[std::size_t(k / 2) % sc.buildings.size()];
-      // the footprint point farthest from the walls
-      double best = -1;
-      P2 c{0, 0};
-      for (double x = b.xmin; x <= b.xmax; x += 0.25)
-        for (double y = b.ymin; y <= b.ymax; y += 0.25)
-          if (point_in_polygon(b.footprint, x, y)) {
-            double d = distance_to_polygon_boundary(b.footprint, x, y);
-            if (d > best) best = d, c = {x, y};
-          }
-      bl.kind = "under_roof";
-      bl.building = b.id;
-      bl.radius = std::min(3.5, best - 0.4);
-      bl.center = {c[0], c[1], b.base_z + 0.6 * b.eave_height};
-      sheet(bl, nullptr, 0, dr);
-    } else {
-      bl.kind = "under_ground";
-      double x = 0, y = 0;
-      for (int a = 0; a < 200; ++a) {
-        x = dr.uniform(4, sc.size_x - 4);
-        y = dr.uniform(4, sc.size_y - 4);
-        if (!near_building(sc.buildings, x, y, 5)) break;
-      }
-      bl.radius = dr.uniform(2.0, 3.0);
-      double depth = dr.uniform(0.8, 1.5);
-      bl.center = {x, y, T.height(x, y) - depth};
-      sheet(bl, &T, depth, dr);
-    }
-    bl.tile = sc.owner_tile(bl.center.x, bl.center.y);
-    sc.sinkers.push_back(std::move(bl));
-  }
-  for (int k = 0; k < preset.floaters; ++k) {
-    Blob bl;
-    double x = 0, y = 0;
-    for (int a = 0; a < 200; ++a) {
-      x = dr.uniform(2, sc.size_x - 2);
-      y = dr.uniform(2, sc.size_y - 2);
-      if (!near_building(sc.buildings, x, y, 1.5)) break;
-    }
-    bl.radius = dr.uniform(0.25, 0.7);
-    bl.center = {x, y, T.height(x, y) + dr.uniform(2.5, 9.0)};
-    if (k % 2 == 0) {
-      bl.kind = "floater_closed";
-      icosphere(bl, dr);
-    } else {
-      bl.kind = "floater_open";
-      open_patch(bl, dr);
-    }
-    bl.tile = sc.owner_tile(bl.center.x, bl.center.y);
-    sc.floaters.push_back(std::move(bl));
-  }
+  const Layout layout = building_layout(sc, rng);
+  if (layout.grid) sc.ground_colour.roads.clear();  // the site grid has no road
+  place_buildings(sc, layout);
+  plant_blobs(sc);
   return sc;
 }
 

@@ -58,6 +58,11 @@ std::string texture_file_from_map_statement(std::string_view rest) {
   return s.substr(pos);
 }
 
+/// Line `l` starts with keyword `k` followed by white space.
+inline bool has_keyword(std::string_view l, std::string_view k) {
+  return l.size() > k.size() && l.substr(0, k.size()) == k && scan::is_space(l[k.size()]);
+}
+
 std::string resolve_checked(const std::string& name, const std::string& dir, const std::string& root,
                             const std::string& file, std::size_t line, const char* what) {
   std::string n = name;
@@ -87,14 +92,11 @@ std::vector<Material> parse_mtl(std::string_view text, const std::string& file, 
     const char* q = scan::skip_space(p, le);
     std::string_view l(q, std::size_t(le - q));
     if (!printable(trim(l))) throw InputError(file, "line " + std::to_string(line) + ": binary data in MTL file");
-    auto keyword = [&](std::string_view k) {
-      return l.size() > k.size() && l.substr(0, k.size()) == k && scan::is_space(l[k.size()]);
-    };
-    if (keyword("newmtl")) {
+    if (has_keyword(l, "newmtl")) {
       Material m;
       m.name = trim(l.substr(6));
       out.push_back(m);
-    } else if (keyword("Kd")) {
+    } else if (has_keyword(l, "Kd")) {
       if (out.empty()) throw InputError(file, "line " + std::to_string(line) + ": Kd before newmtl");
       const char* r = q + 2;
       for (int i = 0; i < 3; ++i) {
@@ -105,7 +107,7 @@ std::vector<Material> parse_mtl(std::string_view text, const std::string& file, 
         out.back().diffuse[i] = float(v);
         r = nr;
       }
-    } else if (keyword("map_Kd")) {
+    } else if (has_keyword(l, "map_Kd")) {
       if (out.empty()) throw InputError(file, "line " + std::to_string(line) + ": map_Kd before newmtl");
       std::string name = texture_file_from_map_statement(l.substr(6));
       if (name.empty()) throw InputError(file, "line " + std::to_string(line) + ": map_Kd without a file name");
@@ -131,6 +133,103 @@ std::vector<Material> parse_mtl(std::string_view text, const std::string& file, 
   return out;
 }
 
+namespace {
+
+/// The polygon of one f statement: (vertex, uv) per corner, uv -1 when none.
+using FaceCorners = std::vector<std::pair<int64_t, int64_t>>;
+
+/// Appends triangle (a, b, c) of `poly` with its corner uvs and material.
+inline void add_triangle(const FaceCorners& poly, std::size_t a, std::size_t b, std::size_t c, int32_t material,
+                         TriangleSoup& soup, std::vector<int64_t>& face_vt) {
+  soup.triangles.push_back({uint32_t(poly[a].first), uint32_t(poly[b].first), uint32_t(poly[c].first)});
+  face_vt.push_back(poly[a].second);
+  face_vt.push_back(poly[b].second);
+  face_vt.push_back(poly[c].second);
+  soup.face_material.push_back(material);
+}
+
+/// n-gons (e.g. model OBJs with non-convex walls): ear clipping in their plane; a degenerate
+/// polygon falls back to a fan so no face is lost silently.
+void add_ngon(const FaceCorners& poly, int32_t material, TriangleSoup& soup, std::vector<int64_t>& face_vt) {
+  std::vector<Vec3> corners(poly.size());
+  for (std::size_t k = 0; k < poly.size(); ++k) corners[k] = soup.positions[std::size_t(poly[k].first)];
+  auto tris = triangulate_polygon_indices(corners);
+  if (tris.size() == poly.size() - 2)
+    for (const auto& t : tris) add_triangle(poly, t[0], t[1], t[2], material, soup, face_vt);
+  else
+    for (std::size_t k = 1; k + 1 < poly.size(); ++k) add_triangle(poly, 0, k, k + 1, material, soup, face_vt);
+}
+
+/// Appends the triangles of a face of 3 to 4096 corners.
+inline void add_polygon(const FaceCorners& poly, int32_t material, TriangleSoup& soup, std::vector<int64_t>& face_vt) {
+  if (poly.size() == 3)
+    add_triangle(poly, 0, 1, 2, material, soup, face_vt);
+  else
+    add_ngon(poly, material, soup, face_vt);
+}
+
+/// `usemtl name`: the index of the material; a name no mtllib defined becomes a new untextured
+/// material (with a warning).
+int32_t use_material(const std::string& name, const std::string& file, TriangleSoup& soup,
+                     std::unordered_map<std::string, int32_t>& material_index, std::vector<std::string>* warnings) {
+  auto it = material_index.find(name);
+  if (it == material_index.end()) {
+    if (warnings) warnings->push_back(file + ": usemtl '" + name + "' is not defined in any mtllib");
+    Material m;
+    m.name = name;
+    it = material_index.emplace(name, int32_t(soup.materials.size())).first;
+    soup.materials.push_back(m);
+  }
+  return it->second;
+}
+
+/// `mtllib name` at `line`: adds the library's materials not defined yet (a missing library
+/// is a warning; one outside `root` is an InputError).
+void load_mtllib(const std::string& name, std::size_t line, const std::string& file, const std::string& dir,
+                 const std::string& root, bool check_textures, TriangleSoup& soup,
+                 std::unordered_map<std::string, int32_t>& material_index, std::vector<std::string>* warnings) {
+  std::string path = resolve_checked(name, dir, root, file, line, "mtllib");
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) {
+    if (warnings) warnings->push_back(path + ": material library missing (referenced by " + file +
+                                      "); faces left untextured");
+    return;
+  }
+  std::string mtl = read_file_bytes(path);
+  for (Material& m : parse_mtl(mtl, path, fs::path(path).parent_path().string(), root, warnings, check_textures)) {
+    if (material_index.count(m.name)) continue;
+    material_index.emplace(m.name, int32_t(soup.materials.size()));
+    soup.materials.push_back(std::move(m));
+  }
+}
+
+/// Statements the reader skips: vn, vp, groups, smoothing groups, lines, points, free-form.
+bool ignored_statement(std::string_view l) {
+  if (l.empty()) return true;
+  const char c0 = l[0];
+  return c0 == 'v' || c0 == 'g' || c0 == 'o' || c0 == 's' || c0 == 'l' || c0 == 'p' || has_keyword(l, "cstype") ||
+         has_keyword(l, "deg") || has_keyword(l, "curv") || has_keyword(l, "parm") || has_keyword(l, "end");
+}
+
+/// The error for a line that is no OBJ statement the reader knows.
+std::string bad_statement_problem(std::string_view l) {
+  if (!printable(l)) return "binary data in OBJ file";
+  return "unknown statement '" + trim(l.substr(0, std::min<std::size_t>(l.size(), 24))) + "'";
+}
+
+/// Per-corner uvs from the vt indices (-1: none, (0, 0)).
+void attach_corner_uvs(const std::vector<Vec2f>& uvs, const std::vector<int64_t>& face_vt, TriangleSoup& soup) {
+  soup.corner_uvs.resize(face_vt.size());
+  for (std::size_t i = 0; i < face_vt.size(); ++i)
+    soup.corner_uvs[i] = face_vt[i] >= 0 ? uvs[std::size_t(face_vt[i])] : Vec2f{0, 0};
+}
+
+}  // namespace
+
+// The v / vt / f scanning stays inline in the one loop below: it runs once per line of
+// production OBJs of millions of lines, and splitting it would pass the reader state through
+// calls in the innermost loop. The per-statement work off that path (materials, n-gons,
+// unknown statements, the corner uvs) is in the helpers above.
 TriangleSoup parse_obj(std::string_view text, const std::string& file, const std::string& dir,
                        std::vector<std::string>* warnings, const ObjParseOptions& options) {
   const std::string root = options.root_dir.empty() ? dir : options.root_dir;
@@ -151,8 +250,7 @@ TriangleSoup parse_obj(std::string_view text, const std::string& file, const std
   auto fail = [&](const char* at, const std::string& problem) -> void {
     throw InputError(file, "line " + std::to_string(scan::line_of(begin, at)) + ": " + problem);
   };
-  // Indices of the current polygon (vertex, uv).
-  std::vector<std::pair<int64_t, int64_t>> poly;
+  FaceCorners poly;  // the current f statement
 
   while (p < end) {
     const char* q = scan::skip_space(p, end);
@@ -228,79 +326,25 @@ TriangleSoup parse_obj(std::string_view text, const std::string& file, const std
         poly.emplace_back(v, t);
       }
       if (poly.size() < 3) fail(q, "face with fewer than 3 vertices");
-      auto add_triangle = [&](std::size_t a, std::size_t b, std::size_t c) {
-        soup.triangles.push_back({uint32_t(poly[a].first), uint32_t(poly[b].first), uint32_t(poly[c].first)});
-        face_vt.push_back(poly[a].second);
-        face_vt.push_back(poly[b].second);
-        face_vt.push_back(poly[c].second);
-        soup.face_material.push_back(current_material);
-      };
-      if (poly.size() == 3) {
-        add_triangle(0, 1, 2);
-      } else {
-        // n-gons (e.g. model OBJs with non-convex walls): ear clipping in their plane; a
-        // degenerate polygon falls back to a fan so no face is lost silently.
-        if (poly.size() > 4096) fail(q, "face with more than 4096 vertices");
-        std::vector<Vec3> corners(poly.size());
-        for (std::size_t k = 0; k < poly.size(); ++k) corners[k] = soup.positions[std::size_t(poly[k].first)];
-        auto tris = triangulate_polygon_indices(corners);
-        if (tris.size() == poly.size() - 2)
-          for (const auto& t : tris) add_triangle(t[0], t[1], t[2]);
-        else
-          for (std::size_t k = 1; k + 1 < poly.size(); ++k) add_triangle(0, k, k + 1);
-      }
+      if (poly.size() > 4096) fail(q, "face with more than 4096 vertices");
+      add_polygon(poly, current_material, soup, face_vt);
       p = scan::skip_line(r, end);
     } else {
       const char* le = scan::line_end(q, end);
       std::string_view l(q, std::size_t(le - q));
-      auto keyword = [&](std::string_view k) {
-        return l.size() > k.size() && l.substr(0, k.size()) == k && scan::is_space(l[k.size()]);
-      };
-      if (keyword("usemtl")) {
-        std::string name = trim(l.substr(6));
-        auto it = material_index.find(name);
-        if (it == material_index.end()) {
-          if (warnings) warnings->push_back(file + ": usemtl '" + name + "' is not defined in any mtllib");
-          Material m;
-          m.name = name;
-          it = material_index.emplace(name, int32_t(soup.materials.size())).first;
-          soup.materials.push_back(m);
-        }
-        current_material = it->second;
+      if (has_keyword(l, "usemtl")) {
+        current_material = use_material(trim(l.substr(6)), file, soup, material_index, warnings);
         any_material = true;
-      } else if (keyword("mtllib")) {
-        std::string name = trim(l.substr(6));
-        std::size_t line = scan::line_of(begin, q);
-        std::string path = resolve_checked(name, dir, root, file, line, "mtllib");
-        std::error_code ec;
-        if (!fs::is_regular_file(path, ec)) {
-          if (warnings) warnings->push_back(path + ": material library missing (referenced by " + file +
-                                            "); faces left untextured");
-        } else {
-          std::string mtl = read_file_bytes(path);
-          for (Material& m : parse_mtl(mtl, path, fs::path(path).parent_path().string(), root, warnings,
-                                       options.check_textures)) {
-            if (material_index.count(m.name)) continue;
-            material_index.emplace(m.name, int32_t(soup.materials.size()));
-            soup.materials.push_back(std::move(m));
-          }
-        }
-      } else if (l.empty() || c0 == 'v' || c0 == 'g' || c0 == 'o' || c0 == 's' || c0 == 'l' || c0 == 'p' ||
-                 keyword("cstype") || keyword("deg") || keyword("curv") || keyword("parm") || keyword("end")) {
-        // vn, vp, groups, smoothing groups, lines, points, free-form: not needed.
-      } else if (!printable(l)) {
-        fail(q, "binary data in OBJ file");
-      } else {
-        fail(q, "unknown statement '" + trim(l.substr(0, std::min<std::size_t>(l.size(), 24))) + "'");
+      } else if (has_keyword(l, "mtllib")) {
+        load_mtllib(trim(l.substr(6)), scan::line_of(begin, q), file, dir, root, options.check_textures, soup,
+                    material_index, warnings);
+      } else if (!ignored_statement(l)) {
+        fail(q, bad_statement_problem(l));
       }
       p = le < end ? le + 1 : end;
     }
   }
-  if (any_vt) {
-    soup.corner_uvs.resize(face_vt.size());
-    for (std::size_t i = 0; i < face_vt.size(); ++i)
-      soup.corner_uvs[i] = face_vt[i] >= 0 ? uvs[std::size_t(face_vt[i])] : Vec2f{0, 0};
-  }
+  if (any_vt) attach_corner_uvs(uvs, face_vt, soup);
   if (!any_material) soup.face_material.clear();
   return soup;
 }

@@ -632,7 +632,7 @@ void add_defect_blobs(const Scene& sc, int tile_index, TileMesh& tm) {
 }
 
 /// tm.pos = tm.clean plus clamped (3 sigma) Gaussian noise, rounded to 0.1 mm; the noise is
-/// withdrawn from the vertices of any face it would turn by more than 60 degrees.
+/// withdrawn from the vertices of any face it would turn by 60 degrees or more.
 void add_vertex_noise(double sigma, Rng& rng, TileMesh& tm) {
   tm.pos.resize(tm.clean.size());
   for (std::size_t v = 0; v < tm.clean.size(); ++v) {

@@ -19,6 +19,8 @@
 #include <map>
 #include <thread>
 
+#include "test_support.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -395,4 +397,20 @@ TEST(SiteSlurm, OneNodeClusterGivesTheLocalOutputs) {
   for (const owt::SiteSummary& s : slurm.sites) EXPECT_FALSE(s.slurm_array_job.empty());
   for (const std::string site : {"site0", "site1"})
     EXPECT_EQ(building_files(fs::path(out) / site), building_files(fs::path(ref) / site)) << site;
+}
+
+// Sites linked into the batch root: a symbolic link to a production is found (under the link's
+// name), a second link to the same production and a link back up the tree are not entered again.
+TEST(SiteBatch, LinkedProductionsAreFoundOnceAndLoopsEnd) {
+  owt_test::TempDir dir;
+  const fs::path store = dir.path / "store" / "capture_a";
+  fs::create_directories(store / "Data");
+  std::ofstream(store / "metadata.xml") << "<ModelMetadata/>";
+  fs::create_directories(dir.path / "root" / "sub");
+  fs::create_directory_symlink(store, dir.path / "root" / "linked_a");
+  fs::create_directory_symlink(store, dir.path / "root" / "sub" / "again_a");
+  fs::create_directory_symlink(dir.path / "root", dir.path / "root" / "sub" / "loop");
+  const auto found = owt::find_productions((dir.path / "root").string());
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].first, "linked_a");
 }

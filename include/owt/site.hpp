@@ -191,7 +191,8 @@ struct BatchResult {
 /// (<out_root>/<site>.lock). Writes <out_root>/batch.json. Throws UsageError for bad params.
 BatchResult run_batch(const BatchParams& params);
 
-/// The productions below `root` as (site name, input path), sorted by name.
+/// The productions below `root` as (site name, input path), sorted by name. Symbolic links to
+/// folders are followed; a folder reached twice is listed and entered once (no loop).
 std::vector<std::pair<std::string, std::string>> find_productions(const std::string& root);
 
 // ------------------------------------------------------------------------- schedulers

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <set>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -21,22 +22,37 @@ namespace owt {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+/// Depth-first over the folders below `p` in name order, following symbolic links; a folder
+/// whose canonical path was already seen is not entered again (a second link to it, or a link
+/// back up the tree), so the first path in name order names it.
+void find_productions_below(const fs::path& p, int depth, std::set<fs::path>& seen,
+                            std::vector<std::pair<std::string, std::string>>& out) {
+  std::error_code ec;
+  if (depth > 64 || !seen.insert(fs::weakly_canonical(p, ec)).second) return;
+  if (depth > 0 && fs::exists(p / "metadata.xml", ec) && fs::is_directory(p / "Data", ec)) {
+    std::string name = p.filename().string();
+    if (name == "production" && p.has_parent_path()) name = p.parent_path().filename().string();
+    out.push_back({name, p.string()});
+    return;
+  }
+  std::vector<fs::path> children;
+  for (fs::directory_iterator it(p, fs::directory_options::skip_permission_denied, ec), end; !ec && it != end;
+       it.increment(ec))
+    if (it->is_directory(ec)) children.push_back(it->path());
+  std::sort(children.begin(), children.end());
+  for (const fs::path& c : children) find_productions_below(c, depth + 1, seen, out);
+}
+
+}  // namespace
+
 std::vector<std::pair<std::string, std::string>> find_productions(const std::string& root) {
   std::vector<std::pair<std::string, std::string>> out;
   std::error_code ec;
   if (!fs::is_directory(root, ec)) throw UsageError("batch: " + root + " is not a folder");
-  fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end;
-  for (; it != end; it.increment(ec)) {
-    if (ec) break;
-    if (!it->is_directory(ec)) continue;
-    const fs::path p = it->path();
-    if (fs::exists(p / "metadata.xml", ec) && fs::is_directory(p / "Data", ec)) {
-      std::string name = p.filename().string();
-      if (name == "production" && p.has_parent_path()) name = p.parent_path().filename().string();
-      out.push_back({name, p.string()});
-      it.disable_recursion_pending();
-    }
-  }
+  std::set<fs::path> seen;
+  find_productions_below(fs::path(root), 0, seen, out);
   std::sort(out.begin(), out.end());
   return out;
 }

@@ -414,3 +414,20 @@ TEST(SiteBatch, LinkedProductionsAreFoundOnceAndLoopsEnd) {
   ASSERT_EQ(found.size(), 1u);
   EXPECT_EQ(found[0].first, "linked_a");
 }
+
+// A ContextCapture export as Cesium 3D Tiles (metadata.xml, Data/Tile_*/ holding b3dm and
+// tileset JSON, no OBJ) is planned as one mesh from its whole extent; it was refused with "no
+// vertices to plan". The real Chongqing capture: about 102 x 102 m, so 3 x 3 tiles of 60 m.
+TEST(SitePlan, ThreeDTilesProductionIsPlannedAsOneMesh) {
+  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-chongqing-3dtiles/Scene";
+  if (!fs::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  owt::PlanParams pp;
+  pp.tile = 60;
+  pp.halo = 15;
+  const owt::SitePlan plan = owt::make_plan(scene, pp);
+  EXPECT_EQ(plan.kind, "mesh");
+  EXPECT_EQ(plan.tiles.size(), 9u);
+  EXPECT_NEAR(plan.bbox[2] - plan.bbox[0], 102.5, 1.0);
+  EXPECT_NEAR(plan.bbox[3] - plan.bbox[1], 102.5, 1.0);
+  ASSERT_EQ(plan.files.size(), 1u);
+}

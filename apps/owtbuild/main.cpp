@@ -28,6 +28,7 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <vector>
 
 namespace {
@@ -404,8 +405,10 @@ int plan_command(const PlanFlags& f, const CommonFlags& common) {
   if (!common.max_memory.empty()) p.memory_budget = owt::parse_memory_size(common.max_memory);
   const owt::SitePlan plan = owt::make_plan(f.input, p);
   const std::string path = owt::write_plan(plan, f.output);
-  owt::log_info("plan: " + std::to_string(plan.tiles.size()) + " tiles of " + std::to_string(plan.tile) +
-                " m with a " + std::to_string(plan.halo) + " m halo -> " + path);
+  std::ostringstream msg;
+  msg << "plan: " << plan.tiles.size() << " tiles of " << plan.tile << " m with a " << plan.halo << " m halo ("
+      << plan.kind << ") -> " << path;
+  owt::log_info(msg.str());
   return 0;
 }
 

@@ -160,14 +160,21 @@ SitePlan make_plan(const std::string& input, const PlanParams& params) {
       extend(plan.bbox, f.bbox);
       plan.files.push_back(f);
     }
-  } else {
+  }
+  if (!root.empty() && !valid(plan.bbox)) {
+    // A folder with metadata.xml and Data/ but no OBJ tiles: a 3D Tiles or 3MX production (the
+    // layout of ContextCapture's other exports). Planned as one mesh, from its whole extent.
+    plan.files.clear();
+    plan.input = fs::absolute(input, ec).lexically_normal().string();
+  }
+  if (root.empty() || !valid(plan.bbox)) {
     plan.kind = "mesh";
     IngestParams ip;
     ip.check_textures = false;
     const Ingested in = read_input(plan.input, ip);
     PlanSourceFile f;
     f.path = fs::path(plan.input).filename().string();
-    f.size = fs::file_size(plan.input, ec);
+    f.size = fs::is_regular_file(plan.input, ec) ? fs::file_size(plan.input, ec) : 0;  // a folder: its mtime only
     f.mtime_ns = mtime_ns(plan.input);
     f.bbox = empty_rect();
     for (const Vec3& p : in.soup.positions) extend(f.bbox, p.x, p.y);

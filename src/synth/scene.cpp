@@ -679,16 +679,23 @@ Blob under_roof_sinker(const Building& b, Rng& dr) {
   return bl;
 }
 
+/// A random spot at least `margin` inside the scene, at least `clearance` from every building
+/// when one of 200 draws finds it (else the last draw).
+std::pair<double, double> spot_away_from_buildings(const Scene& sc, double margin, double clearance, Rng& dr) {
+  double x = 0, y = 0;
+  for (int a = 0; a < 200; ++a) {
+    x = dr.uniform(margin, sc.size_x - margin);
+    y = dr.uniform(margin, sc.size_y - margin);
+    if (!near_building(sc.buildings, x, y, clearance)) break;
+  }
+  return {x, y};
+}
+
 /// A sheet following the terrain 0.8-1.5 m below it, preferably 5 m away from buildings.
 Blob under_ground_sinker(const Scene& sc, Rng& dr) {
   Blob bl;
   bl.kind = "under_ground";
-  double x = 0, y = 0;
-  for (int a = 0; a < 200; ++a) {
-    x = dr.uniform(4, sc.size_x - 4);
-    y = dr.uniform(4, sc.size_y - 4);
-    if (!near_building(sc.buildings, x, y, 5)) break;
-  }
+  const auto [x, y] = spot_away_from_buildings(sc, 4, 5, dr);
   bl.radius = dr.uniform(2.0, 3.0);
   double depth = dr.uniform(0.8, 1.5);
   bl.center = {x, y, sc.terrain.height(x, y) - depth};
@@ -700,12 +707,7 @@ Blob under_ground_sinker(const Scene& sc, Rng& dr) {
 /// 1.5 m away from buildings.
 Blob floater(const Scene& sc, int k, Rng& dr) {
   Blob bl;
-  double x = 0, y = 0;
-  for (int a = 0; a < 200; ++a) {
-    x = dr.uniform(2, sc.size_x - 2);
-    y = dr.uniform(2, sc.size_y - 2);
-    if (!near_building(sc.buildings, x, y, 1.5)) break;
-  }
+  const auto [x, y] = spot_away_from_buildings(sc, 2, 1.5, dr);
   bl.radius = dr.uniform(0.25, 0.7);
   bl.center = {x, y, sc.terrain.height(x, y) + dr.uniform(2.5, 9.0)};
   if (k % 2 == 0) {

@@ -6,6 +6,7 @@
 #include <owt/synth.hpp>
 #include <owt/texture.hpp>
 #include <owt/io.hpp>
+#include <owt/json_text.hpp>
 #include <owt/reference.hpp>
 
 #include "measure/nearest.hpp"
@@ -20,17 +21,15 @@ namespace fs = std::filesystem;
 
 namespace {
 
-nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-
 nlohmann::json stats_json(const DistanceStats& s) {
-  return {{"mean", num(s.mean)}, {"rms", num(s.rms)}, {"p95", num(s.p95)}, {"max", num(s.max)}, {"samples", s.samples}};
+  return {{"mean", json_number(s.mean)}, {"rms", json_number(s.rms)}, {"p95", json_number(s.p95)}, {"max", json_number(s.max)}, {"samples", s.samples}};
 }
 
 nlohmann::json distance_json(const SymmetricDistance& d, const std::string& a, const std::string& b) {
   return {{a + "_to_" + b, stats_json(d.a_to_b)},
           {b + "_to_" + a, stats_json(d.b_to_a)},
           {"both", stats_json(d.both)},
-          {"hausdorff", num(std::max(d.a_to_b.max, d.b_to_a.max))}};
+          {"hausdorff", json_number(std::max(d.a_to_b.max, d.b_to_a.max))}};
 }
 
 std::string lower_ext(const std::string& path) {
@@ -77,17 +76,17 @@ void surface_measures(const TriangleSoup& result, const TriangleSoup& truth_surf
   const SymmetricDistance d = symmetric_distance(result, truth_surface, params.distance);
   out["distance"] = distance_json(d, "result", "truth");
   const double ra = result.area(), ta = truth_surface.area();
-  out["area"] = {{"result_m2", num(ra)}, {"truth_m2", num(ta)}, {"ratio", num(ta > 0 ? ra / ta : NAN)}};
+  out["area"] = {{"result_m2", json_number(ra)}, {"truth_m2", json_number(ta)}, {"ratio", json_number(ta > 0 ? ra / ta : NAN)}};
 }
 
 nlohmann::json ground_json(const GroundSegmentationStats& g) {
   nlohmann::json conf = nlohmann::json::array();
-  for (const auto& row : g.confusion) conf.push_back({num(row[0]), num(row[1]), num(row[2])});
-  return {{"building_accuracy", num(g.building_accuracy)},
-          {"iou_building", num(g.iou_building)},
-          {"accuracy", num(g.accuracy)},
-          {"iou_ground", num(g.iou_ground)},
-          {"area_m2", num(g.area)},
+  for (const auto& row : g.confusion) conf.push_back({json_number(row[0]), json_number(row[1]), json_number(row[2])});
+  return {{"building_accuracy", json_number(g.building_accuracy)},
+          {"iou_building", json_number(g.iou_building)},
+          {"accuracy", json_number(g.accuracy)},
+          {"iou_ground", json_number(g.iou_ground)},
+          {"area_m2", json_number(g.area)},
           {"confusion_m2", conf},
           {"confusion_classes", {"ground", "building", "other"}}};
 }
@@ -98,20 +97,20 @@ nlohmann::json plane_json(const PlaneSegmentationStats& p) {
     faces.push_back({{"building", f.building},
                      {"face", f.face},
                      {"type", f.type},
-                     {"area_m2", num(f.area)},
+                     {"area_m2", json_number(f.area)},
                      {"segment", f.best_segment},
-                     {"overlap_m2", num(f.overlap)},
-                     {"segment_area_m2", num(f.segment_area)},
+                     {"overlap_m2", json_number(f.overlap)},
+                     {"segment_area_m2", json_number(f.segment_area)},
                      {"matched", f.matched}});
   return {{"true_faces", p.true_faces},     {"matched_faces", p.matched_faces}, {"segments", p.segments},
-          {"matched_segments", p.matched_segments}, {"recall", num(p.recall)}, {"precision", num(p.precision)},
+          {"matched_segments", p.matched_segments}, {"recall", json_number(p.recall)}, {"precision", json_number(p.precision)},
           {"faces", faces}};
 }
 
 nlohmann::json texture_stats_json(const TextureStats& s) {
-  return {{"psnr_db", s.covered ? num(s.psnr) : nlohmann::json(nullptr)},
-          {"mae", s.covered ? num(s.mae) : nlohmann::json(nullptr)},
-          {"coverage", s.scored ? num(s.coverage) : nlohmann::json(nullptr)},
+  return {{"psnr_db", s.covered ? json_number(s.psnr) : nlohmann::json(nullptr)},
+          {"mae", s.covered ? json_number(s.mae) : nlohmann::json(nullptr)},
+          {"coverage", s.scored ? json_number(s.coverage) : nlohmann::json(nullptr)},
           {"samples", s.samples},
           {"scored", s.scored},
           {"covered", s.covered}};
@@ -153,7 +152,7 @@ nlohmann::json texture_json(const TriangleSoup& mesh, const std::function<Colour
   const TextureQuality q = texture_quality(mesh, textures, truth, tp);
   nlohmann::json out = texture_stats_json(q.all);
   out["measurable"] = true;
-  out["max_distance"] = num(tp.max_distance);
+  out["max_distance"] = json_number(tp.max_distance);
   nlohmann::json classes = nlohmann::json::object();
   for (const auto& [name, st] : q.classes) classes[name] = texture_stats_json(st);
   out["classes"] = classes;
@@ -272,11 +271,11 @@ nlohmann::json evaluate_lod(const std::string& path, const Truth& truth, const E
     ++hits[best];
     jb["truth_id"] = truth.buildings[best].id;
     jb["distance"] = distance_json(d, "model", "truth");
-    jb["hausdorff"] = num(std::max(d.a_to_b.max, d.b_to_a.max));
+    jb["hausdorff"] = json_number(std::max(d.a_to_b.max, d.b_to_a.max));
     jb["polygons"] = count_planar_regions(model);
     jb["true_polygons"] = truth.buildings[best].faces.size();
-    jb["area_m2"] = num(model.area());
-    jb["true_area_m2"] = num(solids[best].area());
+    jb["area_m2"] = json_number(model.area());
+    jb["true_area_m2"] = json_number(solids[best].area());
     if (model.has_uvs()) {
       // Every model sample is scored against its matched building (a model may deviate from it).
       TextureEvalParams tp = texture_params(params);
@@ -297,8 +296,8 @@ nlohmann::json evaluate_lod(const std::string& path, const Truth& truth, const E
           {"evaluated", evaluated},
           {"truth_buildings", truth.buildings.size()},
           {"truth_buildings_without_model", missing},
-          {"mean_rms", num(evaluated ? sum_rms / static_cast<double>(evaluated) : NAN)},
-          {"max_hausdorff", num(evaluated ? max_h : NAN)},
+          {"mean_rms", json_number(evaluated ? sum_rms / static_cast<double>(evaluated) : NAN)},
+          {"max_hausdorff", json_number(evaluated ? max_h : NAN)},
           {"buildings", list}};
 }
 

@@ -2,7 +2,10 @@
 /// include/owt/reference.hpp and docs/quality.md).
 #include <owt/error.hpp>
 #include <owt/io.hpp>
+#include <owt/json_text.hpp>
 #include <owt/reference.hpp>
+
+#include "lod/footprint.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -27,30 +30,23 @@ namespace {
 
 int64_t cell_key(int64_t ix, int64_t iy) { return (ix << 32) ^ (iy & 0xffffffffLL); }
 
-using Ring = std::vector<std::array<double, 2>>;
-
-bool inside_ring(const Ring& r, double x, double y) {
-  bool in = false;
-  for (std::size_t i = 0, j = r.size() - 1; i < r.size(); j = i++) {
-    const double xi = r[i][0], yi = r[i][1], xj = r[j][0], yj = r[j][1];
-    if ((yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi) in = !in;
-  }
-  return in;
-}
-
 /// Cells whose centre lies inside the ring, sorted.
-std::vector<int64_t> ring_cells(const Ring& r, double cell) {
-  double x0 = r[0][0], x1 = x0, y0 = r[0][1], y1 = y0;
-  for (const auto& p : r) {
-    x0 = std::min(x0, p[0]);
-    x1 = std::max(x1, p[0]);
-    y0 = std::min(y0, p[1]);
-    y1 = std::max(y1, p[1]);
+std::vector<int64_t> ring_cells(const std::vector<std::array<double, 2>>& footprint, double cell) {
+  if (footprint.size() < 3) return {};
+  lod_detail::Ring2 r;
+  for (const auto& p : footprint) r.push_back({p[0], p[1]});
+  double x0 = r[0].x, x1 = x0, y0 = r[0].y, y1 = y0;
+  for (const lod_detail::P2& p : r) {
+    x0 = std::min(x0, p.x);
+    x1 = std::max(x1, p.x);
+    y0 = std::min(y0, p.y);
+    y1 = std::max(y1, p.y);
   }
   std::vector<int64_t> out;
   for (int64_t iy = int64_t(std::floor(y0 / cell)); iy <= int64_t(std::floor(y1 / cell)); ++iy)
     for (int64_t ix = int64_t(std::floor(x0 / cell)); ix <= int64_t(std::floor(x1 / cell)); ++ix)
-      if (inside_ring(r, (double(ix) + 0.5) * cell, (double(iy) + 0.5) * cell)) out.push_back(cell_key(ix, iy));
+      if (lod_detail::point_in_ring(r, {(double(ix) + 0.5) * cell, (double(iy) + 0.5) * cell}))
+        out.push_back(cell_key(ix, iy));
   std::sort(out.begin(), out.end());
   return out;
 }
@@ -230,8 +226,6 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-
 }  // namespace
 
 nlohmann::json evaluate_against_reference(const std::string& run_dir, const std::string& reference_path,
@@ -340,11 +334,11 @@ nlohmann::json evaluate_against_reference(const std::string& run_dir, const std:
       {"whole_by_match", counts_whole},
       {"all_by_match", counts_all},
       {"whole_found_ok", whole_ok},
-      {"whole_ok_share", num(ok_share)},
+      {"whole_ok_share", json_number(ok_share)},
       {"cut_found_partial", cut_partial},
-      {"median_model_to_source_rms", num(med_to)},
-      {"median_source_to_model_rms", num(median(rms_from))},
-      {"median_model_to_source_p95", num(med_p95)},
+      {"median_model_to_source_rms", json_number(med_to)},
+      {"median_source_to_model_rms", json_number(median(rms_from))},
+      {"median_model_to_source_p95", json_number(med_p95)},
       {"instances_not_in_reference", not_in_reference},
       {"targets",
        {{"whole_ok_share_at_least_0.9", std::isfinite(ok_share) && ok_share >= 0.9},

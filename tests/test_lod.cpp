@@ -438,6 +438,8 @@ TEST(Lod, EachBadParameterIsNamedInTheError) {
       {"min_run_length", [](P& p) { p.min_run_length = 0; }},
       {"corner_merge_distance", [](P& p) { p.corner_merge_distance = -0.25; }},
       {"max_corner_shift", [](P& p) { p.max_corner_shift = 0; }},
+      {"degenerate_corner_sine", [](P& p) { p.degenerate_corner_sine = -0.1; }},
+      {"degenerate_corner_sine", [](P& p) { p.degenerate_corner_sine = 1; }},
       {"planarity_tolerance", [nan](P& p) { p.planarity_tolerance = nan; }},
       {"corner_regularization", [](P& p) { p.corner_regularization = -1e-6; }},
       {"fill_rings", [](P& p) { p.fill_rings = -1; }},

@@ -508,6 +508,7 @@ TEST(Segment, EachBadParameterIsNamedInTheError) {
       {"merge_distance", [](P& p) { p.merge_distance = -0.2; }},
       {"clutter_max_radius", [](P& p) { p.clutter_max_radius = -1; }},
       {"clutter_max_area", [](P& p) { p.clutter_max_area = -30; }},
+      {"building_gap", [](P& p) { p.building_gap = -1; }},
       {"refine_band", [](P& p) { p.refine_band = -1; }},
       {"building_min_area", [](P& p) { p.building_min_area = -10; }},
       {"ground_seed_height", [](P& p) { p.ground_seed_height = 0; }},

@@ -245,6 +245,51 @@ TEST(EvalDistance, P95OnAStepOfKnownShare) {
   }
 }
 
+TEST(EvalDistance, TiledSearchGivesTheSameDistancesAsOneTree) {
+  // A wavy 40 x 40 m terrain of 12,800 faces and a tall box on it, searched through tiles of
+  // 500 faces: the points are on and near it, outside its box and 60 m above it (farther than
+  // any first-round margin, so they need the later, larger rounds). Every distance must equal
+  // the single tree's.
+  TriangleSoup target;
+  const int n = 80;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i)
+      target.positions.push_back({i * 0.5, j * 0.5, 0.3 * std::sin(i * 0.3) * std::cos(j * 0.2)});
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n + 1), d = c + 1;
+      target.triangles.push_back({a, b, d});
+      target.triangles.push_back({a, d, c});
+    }
+  owt::append_soup(target, box_surface({10, 10, 0}, {14, 13, 25}));
+  std::vector<Vec3> points = owt::sample_surface(target, 3000, 7);
+  for (int k = 0; k < 400; ++k) {
+    const double u = (k % 20) / 19.0, v = (k / 20) / 19.0;
+    points.push_back({-30 + 100 * u, -30 + 100 * v, 2.0 * (k % 7) - 4});  // around and outside
+    points.push_back({40 * u, 40 * v, 60.0});                               // high above
+  }
+  const std::vector<double> one = owt::nearest_distances(target, points, 0, 2);
+  const std::vector<double> tiled = owt::nearest_distances(target, points, 500, 2);
+  ASSERT_EQ(tiled.size(), one.size());
+  double worst = 0, farthest = 0;
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    worst = std::max(worst, std::fabs(tiled[i] - one[i]));
+    farthest = std::max(farthest, one[i]);
+  }
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_GT(farthest, 35.0);  // the far points were there
+  // symmetric_distance takes the same route
+  owt::DistanceParams p = dense(2);
+  p.tile_faces = 500;
+  const TriangleSoup lifted = box_surface({5, 5, 1}, {30, 20, 8});
+  const owt::SymmetricDistance a = owt::symmetric_distance(lifted, target, p);
+  p.tile_faces = 0;
+  const owt::SymmetricDistance b = owt::symmetric_distance(lifted, target, p);
+  EXPECT_NEAR(a.a_to_b.max, b.a_to_b.max, 1e-9);
+  EXPECT_NEAR(a.b_to_a.rms, b.b_to_a.rms, 1e-9);
+  EXPECT_NEAR(a.both.p95, b.both.p95, 1e-9);
+}
+
 TEST(EvalDistance, RejectsEmptyAndBadParameters) {
   TriangleSoup a, empty;
   add_quad(a, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});

@@ -15,6 +15,10 @@ struct DistanceParams {
   double samples_per_m2 = 50;       ///< area-uniform sample density on each surface
   std::size_t max_samples = 2000000;  ///< per surface; density is lowered to fit
   uint64_t seed = 1;                ///< deterministic sampling
+  /// Surfaces with more faces are searched tile by tile (XY tiles of about this many faces, so
+  /// the search trees' memory follows the tile, not the surface; the distances are the same).
+  /// 0 = one tree over the whole surface.
+  std::size_t tile_faces = 1000000;
   int threads = 0;
 };
 
@@ -31,6 +35,11 @@ struct SymmetricDistance {
 /// each, exact point-triangle distances through an AABB tree). Throws UsageError on an empty soup.
 SymmetricDistance symmetric_distance(const TriangleSoup& a, const TriangleSoup& b,
                                      const DistanceParams& params = {});
+
+/// Distance from each point to the nearest face of `target` (+inf when it has no face of
+/// positive area), through XY tiles of about `tile_faces` faces when it has more (0 = one tree).
+std::vector<double> nearest_distances(const TriangleSoup& target, const std::vector<Vec3>& points,
+                                      std::size_t tile_faces = 1000000, int threads = 0);
 
 /// Area-uniform deterministic sample points on a soup (for measures and tests).
 std::vector<Vec3> sample_surface(const TriangleSoup& soup, std::size_t count, uint64_t seed);

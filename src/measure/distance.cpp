@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 namespace owt {
 namespace measure_detail {
@@ -193,6 +194,89 @@ std::size_t sample_count(double area, const DistanceParams& p) {
 
 }  // namespace
 
+namespace {
+
+/// The faces `ids` of `soup` as their own soup (three corners per face).
+TriangleSoup faces_of(const TriangleSoup& soup, const std::vector<uint32_t>& ids) {
+  TriangleSoup out;
+  out.positions.reserve(3 * ids.size());
+  out.triangles.reserve(ids.size());
+  for (uint32_t f : ids) {
+    const uint32_t base = static_cast<uint32_t>(out.positions.size());
+    for (int k = 0; k < 3; ++k) out.positions.push_back(soup.corner(f, k));
+    out.triangles.push_back({base, base + 1, base + 2});
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<double> nearest_distances(const TriangleSoup& target, const std::vector<Vec3>& points,
+                                      std::size_t tile_faces, int threads) {
+  if (tile_faces == 0 || target.num_faces() <= tile_faces)
+    return measure_detail::NearestTriangle(target).distances(points, threads);
+  std::vector<double> d(points.size(), std::numeric_limits<double>::infinity());
+  Box3 box = target.bbox();
+  if (box.empty()) return d;
+  // A grid of g x g square XY tiles over the target's box, g chosen for about tile_faces faces
+  // a tile when the faces spread evenly. A point's distance from a tree over the faces whose
+  // XY box meets its tile grown by `margin` is exact when it is <= margin (a nearer face would
+  // reach into the grown tile); the points left over go to the next round with tiles and margin
+  // four times larger, and the last round is one tile over everything.
+  const double side = std::max({box.max.x - box.min.x, box.max.y - box.min.y, 1e-9});
+  int g = static_cast<int>(std::ceil(std::sqrt(double(target.num_faces()) / double(tile_faces))));
+  std::vector<std::size_t> todo(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) todo[i] = i;
+  while (!todo.empty()) {
+    const double s = side / g;
+    const double margin = g > 1 ? 0.25 * s : std::numeric_limits<double>::infinity();
+    std::vector<std::vector<std::size_t>> in_tile(std::size_t(g) * std::size_t(g));
+    for (std::size_t i : todo) {
+      const int tx = std::clamp(static_cast<int>(std::floor((points[i].x - box.min.x) / s)), 0, g - 1);
+      const int ty = std::clamp(static_cast<int>(std::floor((points[i].y - box.min.y) / s)), 0, g - 1);
+      in_tile[std::size_t(ty) * std::size_t(g) + std::size_t(tx)].push_back(i);
+    }
+    // Per tile with points: the faces whose XY box meets the tile grown by the margin.
+    std::vector<std::vector<uint32_t>> tile_faces_of(in_tile.size());
+    if (g > 1)
+      for (std::size_t f = 0; f < target.num_faces(); ++f) {
+        const Vec3 a = target.corner(f, 0), b = target.corner(f, 1), c = target.corner(f, 2);
+        const auto tile_at = [&](double v, double lo) { return static_cast<int>(std::floor((v - lo) / s)); };
+        const int x0 = std::max(0, tile_at(std::min({a.x, b.x, c.x}) - margin, box.min.x));
+        const int x1 = std::min(g - 1, tile_at(std::max({a.x, b.x, c.x}) + margin, box.min.x));
+        const int y0 = std::max(0, tile_at(std::min({a.y, b.y, c.y}) - margin, box.min.y));
+        const int y1 = std::min(g - 1, tile_at(std::max({a.y, b.y, c.y}) + margin, box.min.y));
+        for (int ty = y0; ty <= y1; ++ty)
+          for (int tx = x0; tx <= x1; ++tx) {
+            const std::size_t t = std::size_t(ty) * std::size_t(g) + std::size_t(tx);
+            if (!in_tile[t].empty()) tile_faces_of[t].push_back(static_cast<uint32_t>(f));
+          }
+      }
+    std::vector<std::size_t> left;
+    for (std::size_t t = 0; t < in_tile.size(); ++t) {
+      const std::vector<std::size_t>& ids = in_tile[t];
+      if (ids.empty()) continue;
+      std::unique_ptr<measure_detail::NearestTriangle> tree;
+      if (g > 1) {
+        tree = std::make_unique<measure_detail::NearestTriangle>(faces_of(target, tile_faces_of[t]));
+        std::vector<uint32_t>().swap(tile_faces_of[t]);
+      } else {
+        tree = std::make_unique<measure_detail::NearestTriangle>(target);
+      }
+      std::vector<Vec3> q(ids.size());
+      for (std::size_t k = 0; k < ids.size(); ++k) q[k] = points[ids[k]];
+      const std::vector<double> dk = tree->distances(q, threads);
+      for (std::size_t k = 0; k < ids.size(); ++k) {
+        if (dk[k] <= margin) d[ids[k]] = dk[k];
+        else left.push_back(ids[k]);
+      }
+    }
+    todo = std::move(left);
+    g = std::max(1, g / 4);
+  }
+  return d;
+}
+
 SymmetricDistance symmetric_distance(const TriangleSoup& a, const TriangleSoup& b, const DistanceParams& params) {
   const double area_a = a.area(), area_b = b.area();
   if (a.num_faces() == 0 || !(area_a > 0)) throw UsageError("distance: the first surface has no face of positive area");
@@ -201,9 +285,8 @@ SymmetricDistance symmetric_distance(const TriangleSoup& a, const TriangleSoup& 
   // Different seeds per side so that identical surfaces are not sampled at identical points.
   const std::vector<Vec3> pa = sample_surface_mt(a, na, params.seed, params.threads);
   const std::vector<Vec3> pb = sample_surface_mt(b, nb, params.seed ^ 0x5bd1e995ull, params.threads);
-  measure_detail::NearestTriangle ta(a), tb(b);
-  std::vector<double> dab = tb.distances(pa, params.threads);
-  std::vector<double> dba = ta.distances(pb, params.threads);
+  std::vector<double> dab = nearest_distances(b, pa, params.tile_faces, params.threads);
+  std::vector<double> dba = nearest_distances(a, pb, params.tile_faces, params.threads);
   SymmetricDistance r;
   std::vector<double> all;
   all.reserve(dab.size() + dba.size());

@@ -215,7 +215,7 @@ TEST(Simplify, FlatPlaneCollapsesToFewLargeTriangles) {
   ASSERT_EQ(plane.triangles.size(), 80000u);
   owt::SimplifyParams p;
   p.threads = 2;
-  p.block_faces = 20000;  // exercise the block pass too
+  p.block_size = 5;  // 4 blocks in the first pass, 9 in the second
   Checked c = simplify_and_check(plane, p, "plane");
   EXPECT_LT(c.simple.triangles.size(), 100u);
   // Boundary stays in place: the area and the bounding square are unchanged.
@@ -235,16 +235,71 @@ TEST(Simplify, FlatPlaneCollapsesToFewLargeTriangles) {
   EXPECT_GE(min_angle_of(c.simple), p.min_angle_deg);
 }
 
-TEST(Simplify, SingleAndBlockPassesGiveTheBound) {
-  const TriangleSoup plane = flat_grid(100, 10.0);
+TEST(Simplify, ThreadCountDoesNotChangeTheResult) {
+  // A wavy 12 x 12 m sheet (curved: many vertices survive) in 3 m blocks: one thread and two
+  // threads give the same mesh, vertex for vertex and face for face.
+  TriangleSoup sheet = flat_grid(120, 12.0);
+  for (Vec3& q : sheet.positions) q.z = 0.3 * std::sin(0.9 * q.x) * std::cos(0.7 * q.y);
   owt::SimplifyParams p;
+  p.block_size = 3;
   p.threads = 1;
-  Checked one = simplify_and_check(plane, p, "plane 1 block");
+  Checked one = simplify_and_check(sheet, p, "sheet 1 thread");
   p.threads = 2;
-  p.block_faces = 5000;
-  Checked blocks = simplify_and_check(plane, p, "plane 4 blocks");
-  EXPECT_LT(one.simple.triangles.size(), 100u);
-  EXPECT_LT(blocks.simple.triangles.size(), 100u);
+  Checked two = simplify_and_check(sheet, p, "sheet 2 threads");
+  ASSERT_GT(one.simple.triangles.size(), 200u);
+  ASSERT_EQ(one.simple.triangles.size(), two.simple.triangles.size());
+  ASSERT_EQ(one.simple.positions.size(), two.simple.positions.size());
+  EXPECT_TRUE(one.simple.triangles == two.simple.triangles);
+  EXPECT_TRUE(one.simple.positions == two.simple.positions);
+}
+
+TEST(Simplify, ACropIsSimplifiedLikeTheWholeAwayFromItsEdge) {
+  // The same wavy sheet, 24 x 12 m, simplified whole and cropped to x < 14 (a site tile and
+  // the whole site). Faces more than 1.5 blocks (+ one block of slack) inside the crop are the
+  // same triangles in both results.
+  TriangleSoup sheet = flat_grid(240, 24.0);
+  for (Vec3& q : sheet.positions) q.z = 0.3 * std::sin(0.9 * q.x) * std::cos(0.7 * q.y);
+  TriangleSoup crop;
+  std::vector<uint32_t> id(sheet.positions.size(), UINT32_MAX);
+  for (const auto& t : sheet.triangles) {
+    if (!(sheet.positions[t[0]].x < 14 && sheet.positions[t[1]].x < 14 && sheet.positions[t[2]].x < 14)) continue;
+    owt::Tri c{};
+    for (int k = 0; k < 3; ++k) {
+      if (id[t[k]] == UINT32_MAX) {
+        id[t[k]] = uint32_t(crop.positions.size());
+        crop.positions.push_back(sheet.positions[t[k]]);
+      }
+      c[k] = id[t[k]];
+    }
+    crop.triangles.push_back(c);
+  }
+  owt::SimplifyParams p;
+  p.block_size = 2;
+  p.threads = 2;
+  const Checked whole = simplify_and_check(sheet, p, "whole");
+  const Checked part = simplify_and_check(crop, p, "crop");
+  const double inside = 14 - 2.5 * p.block_size;
+  auto faces_inside = [&](const TriangleSoup& s) {
+    std::vector<std::array<std::array<double, 3>, 3>> out;
+    for (const auto& t : s.triangles) {
+      std::array<std::array<double, 3>, 3> f{};
+      bool in = true;
+      for (int k = 0; k < 3; ++k) {
+        const Vec3& q = s.positions[t[k]];
+        in = in && q.x < inside;
+        f[k] = {q.x, q.y, q.z};
+      }
+      if (!in) continue;
+      std::rotate(f.begin(), std::min_element(f.begin(), f.end()), f.end());
+      out.push_back(f);
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  const auto a = faces_inside(whole.simple), b = faces_inside(part.simple);
+  ASSERT_GT(a.size(), 100u);
+  EXPECT_EQ(a.size(), b.size());
+  EXPECT_TRUE(a == b);
 }
 
 class HouseTest : public ::testing::Test {
@@ -266,7 +321,7 @@ TriangleSoup* HouseTest::dense_ = nullptr;
 TEST_F(HouseTest, BoundsHoldAndCreasesStaySharp) {
   owt::SimplifyParams p;
   p.threads = 2;
-  p.block_faces = 20000;
+  p.block_size = 0;  // the default, 5 m at this voxel: 4 blocks in the first pass, 9 in the second
   Checked c = simplify_and_check(*dense_, p, "house");
   // Planar walls, roof and ground: a big reduction.
   EXPECT_LT(c.simple.triangles.size(), dense_->triangles.size() / 20);
@@ -339,7 +394,7 @@ TEST_F(HouseTest, BoundsHoldAtTightAndLooseBounds) {
   // compared: the greedy order is not monotone in the bound on this scene (docs/simplify.md).
   owt::SimplifyParams p;
   p.threads = 2;
-  p.block_faces = 20000;
+  p.block_size = 0;  // the default, 5 m at this voxel: 4 blocks in the first pass, 9 in the second
   p.max_error = 0.005;
   simplify_and_check(*dense_, p, "house 5 mm");
   p.max_error = 0.05;
@@ -387,8 +442,8 @@ TriangleSoup strip_under_cylinder(double r, double gap, double length, double st
 }
 
 TEST(Simplify, NoCollapseMakesASheetCrossItsNeighbour) {
-  // r 0.5 m, gap 1 mm: a cylinder chord longer than 6.3 cm across the strip passes through it.
-  const TriangleSoup dense = strip_under_cylinder(0.5, 0.001, 1.0, 0.01);
+  // r 0.3 m, gap 0.5 mm: a cylinder chord longer than 3.5 cm across the strip passes through it.
+  const TriangleSoup dense = strip_under_cylinder(0.3, 0.0005, 1.0, 0.01);
   ASSERT_EQ(owt::count_self_intersecting_pairs(dense, 2), 0u);
   owt::SimplifyParams p;
   p.threads = 1;

@@ -171,10 +171,10 @@ TEST(SitePlan, ClipToRectMeetsExactlyAlongTheEdge) {
 
 TEST(SiteRun, TilesAndMergeGiveTheBuildingsOfOneRun) {
   const std::string work = temp_dir("tiles_vs_one");
-  // The tiling is compared on the dense remeshed surface: the greedy simplification collapses in
-  // a different order over a tile's extent than over the whole site, which moves model corners
-  // by more than the 1 cm this test asks for (measured 1.8 cm RMS, 3.1 cm max at the 0.1 m bound
-  // of this voxel; docs/sites.md "Limits").
+  // The tiling is compared on the dense remeshed surface. The simplification itself is local
+  // (Simplify.ACropIsSimplifiedLikeTheWholeAwayFromItsEdge), but a tile's dense remesh differs
+  // from the whole's by float noise (vertices relative to a crop-dependent centre, up to 2.4 mm),
+  // which the greedy collapse order amplifies past the 1 cm asked here (docs/sites.md "Limits").
   const auto tile_params = [] {
     owt::RunParams p = coarse_params();
     p.simplify_enabled = false;

@@ -27,12 +27,14 @@ std::string info_to_text(const Ingested& input, const MeshDiagnostics& d);
 /// Ingest as a reported stage ("ingest"): counts, warnings (also logged), timing.
 Ingested ingest_stage(const std::string& input, const IngestParams& params, RunReport& report);
 
-/// Remesh as a reported stage ("remesh"): the counts of RemeshResult, warnings, timing.
-SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, RunReport& report);
+/// Remesh as a reported stage ("remesh"): the counts of RemeshResult, warnings, timing. Returns
+/// the surface as an indexed, manifold soup (no halfedge mesh is built).
+TriangleSoup remesh_stage(const TriangleSoup& soup, const RemeshParams& params, RunReport& report);
 
 /// Simplification as a reported stage ("simplify", src/pipeline/simplify_stage.cpp): faces
 /// before/after, both-way distance dense <-> simplified (max and RMS, sampled), timing.
-SurfaceMesh simplify_stage(const SurfaceMesh& dense, const SimplifyParams& params, RunReport& report);
+/// `dense` must be an indexed, oriented 2-manifold (the remesh stage's output).
+TriangleSoup simplify_stage(const TriangleSoup& dense, const SimplifyParams& params, RunReport& report);
 
 /// Segmentation as a reported stage ("segment") into surface.segmentation, over the surface's
 /// adjacency; `bare_earth_path` empty = estimated.

@@ -54,11 +54,16 @@ struct RemeshParams {
   /// Memory budget in bytes for the remesh; 0 = 75% of physical memory. A voxel size whose
   /// estimate (estimate_remesh_memory) exceeds it is refused with a UsageError.
   double max_memory_bytes = 0;
+  /// Build the halfedge mesh (RemeshResult::mesh). false: only RemeshResult::soup, the same
+  /// surface as an indexed soup (the run's path: the simplifier reads it block by block, and a
+  /// 30M-face halfedge mesh would cost about 3 GB).
+  bool halfedge_mesh = true;
   int threads = 0;  ///< 0 = all cores
 };
 
 struct RemeshResult {
-  SurfaceMesh mesh;
+  SurfaceMesh mesh;    ///< the surface (when RemeshParams::halfedge_mesh)
+  TriangleSoup soup;   ///< the surface as an indexed, manifold soup (when not halfedge_mesh)
   std::size_t band_voxels = 0;          ///< voxels of the unsigned distance band (openvdb: its
                                         ///< whole narrow band; exact: the voxels within
                                         ///< (surface_gate + 1) voxels, = signed_voxels)

@@ -19,9 +19,13 @@
 ///      a crease moves only along the crease;
 ///    * boundaries: a boundary vertex collapses only along its boundary edge (the loop stays
 ///      within `max_error` of where it was); topology checks of OpenMesh keep the mesh manifold.
-///  - parallel: with more than one block, the mesh is cut into XY blocks, each simplified on its
-///    own with its border vertices locked, then the whole mesh once more with the removed
-///    vertices of the first pass still carried (so the bound holds over both passes).
+///  - blocks: the mesh is cut into square XY blocks on a grid fixed in its frame, each
+///    simplified on its own (in parallel) with its border vertices locked; then again over the
+///    grid shifted by half a block; then one serial pass in which only the second pass's border
+///    vertices and those near its grid lines move. The removed vertices stay carried across the
+///    passes, so the bound holds over all of them. The result does not depend on the thread
+///    count; faces and equal-cost collapses are taken in an order fixed by their positions, so
+///    a crop of the same dense surface is simplified like the whole away from its edge.
 #include <owt/mesh.hpp>
 
 #include <cstddef>
@@ -44,9 +48,10 @@ struct SimplifyParams {
   /// Edges with a dihedral angle above this (degrees) are creases that collapses keep;
   /// 180 = no crease edges.
   double crease_angle_deg = 60;
-  /// Faces per block of the first, parallel pass; meshes with fewer faces (or threads = 1)
-  /// are simplified in one pass.
-  std::size_t block_faces = 250000;
+  /// Side (metres) of the square XY blocks the surface is simplified in, on a grid fixed in the
+  /// mesh's frame (lines at multiples of it, then shifted by half); 0 = 100 voxels (5 m at the
+  /// default voxel). Blocks much smaller than the buildings cost faces (docs/simplify.md).
+  double block_size = 0;
   /// Refuse a collapse when one of the triangles it creates would cross another face of the
   /// surface (a hash grid of face boxes, cells of 4 * max_error; coplanar overlaps are not seen).
   bool prevent_self_intersections = true;
@@ -57,10 +62,11 @@ struct SimplifyResult {
   SurfaceMesh mesh;
   std::size_t faces_before = 0, faces_after = 0;
   std::size_t vertices_before = 0, vertices_after = 0;
-  std::size_t blocks = 1;              ///< blocks of the first pass (1 = single pass)
+  std::size_t blocks = 1;              ///< blocks of the first pass
   std::size_t crease_edges = 0;        ///< dense edges marked as creases
   double max_error = 0;                ///< the bound used (metres)
-  double seconds_blocks = 0, seconds_final = 0;
+  double seconds_blocks = 0;  ///< the two block passes
+  double seconds_final = 0;   ///< the serial pass along the second pass's borders
 };
 
 /// Simplifies `dense` (a manifold, consistently oriented mesh, e.g. the remesh output; it may

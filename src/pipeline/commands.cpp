@@ -16,16 +16,18 @@ void remesh_to_ply(const std::string& input, const std::string& output, const In
   check_output_file(output);
   RunReport report;
   Ingested in = ingest_stage(input, ingest, report);
-  SurfaceMesh mesh = remesh_stage(in.soup, params, report);
-  check_remeshed(mesh.n_faces(), input, params.voxel_size);
-  write_ply(output, soup_from_mesh(mesh));
+  const TriangleSoup mesh = remesh_stage(in.soup, params, report);
+  check_remeshed(mesh.num_faces(), input, params.voxel_size);
+  write_ply(output, mesh);
 }
 
 void simplify_to_ply(const std::string& input, const std::string& output, const SimplifyParams& params) {
   RunReport report;
   Ingested in = ingest_stage(input, IngestParams{}, report);
-  SurfaceMesh mesh = simplify_stage(mesh_from_soup(in.soup), params, report);
-  write_ply(output, soup_from_mesh(mesh));
+  // The input must be an oriented 2-manifold (mesh_from_soup names what is wrong); the
+  // simplifier then reads the soup itself.
+  (void)mesh_from_soup(in.soup);
+  write_ply(output, simplify_stage(in.soup, params, report));
 }
 
 void segment_to_ply(const std::string& input, const std::string& output, const std::string& bare_earth,

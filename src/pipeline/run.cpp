@@ -131,11 +131,12 @@ RunOutcome run_pipeline(const RunParams& given) {
   // and the dense one is kept only when asked for (remeshed_dense.ply).
   TriangleSoup dense_kept;
   TriangleSoup remeshed = [&] {
-    SurfaceMesh dense = remesh_stage(in.soup, params.remesh, report);
-    check_remeshed(dense.n_faces(), params.input, params.remesh.voxel_size);
-    if (params.keep_dense || !params.simplify_enabled) dense_kept = soup_from_mesh(dense);
-    if (!params.simplify_enabled) return std::move(dense_kept);
-    return soup_from_mesh(simplify_stage(dense, params.simplify, report));
+    TriangleSoup dense = remesh_stage(in.soup, params.remesh, report);
+    check_remeshed(dense.num_faces(), params.input, params.remesh.voxel_size);
+    if (!params.simplify_enabled) return dense;
+    TriangleSoup simplified = simplify_stage(dense, params.simplify, report);
+    if (params.keep_dense) dense_kept = std::move(dense);
+    return simplified;
   }();
   // One Surface for every stage after the remesh: its adjacency is built once, segmentation
   // annotates it, texture / plane atlas / low-poly read those annotations.

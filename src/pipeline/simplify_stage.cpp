@@ -9,9 +9,11 @@
 
 namespace owt {
 
-SurfaceMesh simplify_stage(const SurfaceMesh& dense, const SimplifyParams& params, RunReport& report) {
+TriangleSoup simplify_stage(const TriangleSoup& dense, const SimplifyParams& params, RunReport& report) {
   StageTimer timer("simplify");
   SimplifyResult r = simplify(dense, params);
+  TriangleSoup simplified = soup_from_mesh(r.mesh);
+  r.mesh = SurfaceMesh();
   StageReport& s = timer.report();
   s.counts = {{"max_error", r.max_error},
               {"min_angle_deg", params.min_angle_deg},
@@ -31,7 +33,7 @@ SurfaceMesh simplify_stage(const SurfaceMesh& dense, const SimplifyParams& param
     dp.samples_per_m2 = 20;
     dp.max_samples = 1000000;
     dp.threads = params.threads;
-    const SymmetricDistance d = symmetric_distance(soup_from_mesh(dense), soup_from_mesh(r.mesh), dp);
+    const SymmetricDistance d = symmetric_distance(dense, simplified, dp);
     s.counts["distance_dense_to_simplified_max"] = d.a_to_b.max;
     s.counts["distance_simplified_to_dense_max"] = d.b_to_a.max;
     s.counts["distance_max"] = d.both.max;
@@ -48,7 +50,7 @@ SurfaceMesh simplify_stage(const SurfaceMesh& dense, const SimplifyParams& param
                 dmax, drms);
   log_info(buf);
   log_verbose("simplify: " + report.stages.back().counts.dump());
-  return std::move(r.mesh);
+  return simplified;
 }
 
 }  // namespace owt

@@ -22,8 +22,10 @@ namespace {
 std::string fs_parent(const std::string& path) { return std::filesystem::path(path).parent_path().string(); }
 }  // namespace
 
-SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, RunReport& report) {
+TriangleSoup remesh_stage(const TriangleSoup& soup, const RemeshParams& given, RunReport& report) {
   StageTimer timer("remesh");
+  RemeshParams params = given;
+  params.halfedge_mesh = false;
   RemeshResult r = remesh(soup, params);
   for (const std::string& w : r.warnings) log_warning(w);
   StageReport& s = timer.report();
@@ -55,7 +57,7 @@ SurfaceMesh remesh_stage(const TriangleSoup& soup, const RemeshParams& params, R
   }
   log_info("remesh: " + std::to_string(r.faces) + " faces, " + std::to_string(r.components_dropped) +
            " components (" + std::to_string(r.faces_dropped) + " faces) dropped as floaters/sinkers");
-  return std::move(r.mesh);
+  return std::move(r.soup);
 }
 
 void segment_stage(Surface& surface, const std::string& bare_earth_path, const SegmentParams& params,

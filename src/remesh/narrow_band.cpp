@@ -317,6 +317,7 @@ McMesh band_sign_mc(const CentredSoup& soup, const RemeshParams& params, RemeshR
       march_leaves(mleaves, sg->tree(), udf->tree(), McFrame{base, soup.centre, h, gate}, mc_progress);
   sg.reset();
   udf.reset();
+  release_free_memory();
   weld_leaves(outs, out, res);
   res.seconds_mc = since(t0);
   return out;

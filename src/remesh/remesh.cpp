@@ -10,6 +10,9 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -57,9 +60,17 @@ CentredSoup centre_soup(const TriangleSoup& soup, double grid) {
   return c;
 }
 
+void release_free_memory() {
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
+}
+
 }  // namespace remesh_detail
 
 namespace {
+
+using remesh_detail::release_free_memory;
 
 struct SoupStats {
   double area = 0;
@@ -169,6 +180,7 @@ RemeshResult remesh(const TriangleSoup& soup, const RemeshParams& params) {
     }
     McMesh m = band_sign_mc(cs, params, res);
     cs = CentredSoup();
+    release_free_memory();  // the grids' leaves were many small blocks
     auto t0 = Clock::now();
     res.faces_before_cleanup = m.tris.size();
     res.faces_pinch_removed = split_pinched_vertices(m);
@@ -201,11 +213,15 @@ RemeshResult remesh(const TriangleSoup& soup, const RemeshParams& params) {
     }
     for (std::size_t c = 0; c < nc; ++c) res.components_dropped += !keep[c];
     m = McMesh();
-    res.mesh = mesh_from_soup(out);
-    res.faces = res.mesh.n_faces();
-    res.vertices = res.mesh.n_vertices();
+    res.faces = out.num_faces();
+    res.vertices = out.positions.size();
+    if (params.halfedge_mesh)
+      res.mesh = mesh_from_soup(out);
+    else
+      res.soup = std::move(out);
     res.seconds_cleanup = std::chrono::duration<double>(Clock::now() - t0).count();
   });
+  release_free_memory();
   if (res.faces == 0 && res.warnings.empty())
     res.warnings.push_back("remesh: no surface was extracted (is the voxel size far larger than the input?)");
   if (res.components_dropped > 0)

@@ -84,4 +84,8 @@ std::size_t vertex_fans(uint32_t v, const uint32_t* fv, std::size_t n, const std
 /// Precondition: every vertex is a single fan (after split_pinched_vertices).
 std::size_t face_components(const McMesh& m, std::vector<uint32_t>& label);
 
+/// Hands freed heap pages back to the system: glibc keeps freed small blocks (OpenVDB leaves,
+/// per-leaf cell lists) mapped, so the next large allocations would add to that peak.
+void release_free_memory();
+
 }  // namespace owt::remesh_detail

@@ -180,11 +180,22 @@ class LazyDecimater {
 
  private:
   /// The cheapest candidate of one vertex: halfedge h (v0 -> v1) at v0's version.
+  /// Equal costs (flat regions give many zeros) are ordered by `key`, a function of v0's
+  /// position alone, so the order of collapses follows the geometry, not the vertex numbering.
   struct Entry {
     float cost;
     uint32_t h, ver0;
-    bool operator<(const Entry& o) const { return cost > o.cost; }  // min-heap
+    uint64_t key;
+    bool operator<(const Entry& o) const { return cost > o.cost || (cost == o.cost && key > o.key); }  // min-heap
   };
+
+  /// v's position quantised to 1/32 of the bound, 21 bits per axis (wrapping every 2^21 steps).
+  uint64_t position_key(VH v) const {
+    const Point& p = m_.point(v);
+    const double q = tol_ / 32.0;
+    auto axis = [&](double x) { return uint64_t(int64_t(std::floor(x / q))) & ((uint64_t(1) << 21) - 1); };
+    return (axis(p[0]) << 42) | (axis(p[1]) << 21) | axis(p[2]);
+  }
 
   static simplify_detail::Vec vec(const Point& p) { return {p[0], p[1], p[2]}; }
 
@@ -262,7 +273,7 @@ class LazyDecimater {
       }
     }
     if (!bh.is_valid()) return;
-    heap_.push_back({float(best), uint32_t(bh.idx()), m_.property(version_, v)});
+    heap_.push_back({float(best), uint32_t(bh.idx()), m_.property(version_, v), position_key(v)});
     std::push_heap(heap_.begin(), heap_.end());
     // Stale entries pile up: drop them when they dominate.
     if (heap_.size() > next_compact_) {
@@ -528,7 +539,8 @@ void check_params(const SimplifyParams& p) {
   if (!(p.crease_angle_deg > 0 && p.crease_angle_deg <= 180))
     throw UsageError("simplify: crease_angle_deg must be in (0, 180]");
   if (p.threads < 0) throw UsageError("simplify: threads must be >= 0");
-  if (p.block_faces < 1000) throw UsageError("simplify: block_faces must be >= 1000");
+  if (!(p.block_size >= 0) || !std::isfinite(p.block_size)) throw UsageError("simplify: block_size must be >= 0");
+  if (p.block_size == 0 && !(p.voxel_size > 0)) throw UsageError("simplify: voxel_size must be > 0");
 }
 
 
@@ -541,66 +553,53 @@ std::size_t prepare(Mesh& m, double crease_angle_deg) {
   return mark_creases(m, crease_angle_deg);
 }
 
-/// Side of the square XY block grid: 1 (no blocks) on one thread or up to `block_faces` faces;
-/// else about `block_faces` faces per block and at least one block per thread.
-int block_grid_side(std::size_t faces, int threads, std::size_t block_faces) {
-  std::size_t want = threads > 1 ? (faces + block_faces - 1) / block_faces : 1;
-  if (want > 1) want = std::max<std::size_t>(want, std::size_t(threads));
-  return want > 1 ? int(std::ceil(std::sqrt(double(want)))) : 1;
-}
-
-/// The whole mesh in one block: a pass, then a second one with fresh quadrics (from the
-/// simplified faces) and no remembered refusals, as the block scheme's final pass has (the
-/// greedy order of the first pass leaves collapses that are legal now).
-void simplify_in_one_block(Mesh& work, const SimplifyParams& params, double tol, std::vector<Points>& carried) {
-  decimate(work, params, tol, nullptr, carried);
-  std::vector<Points> seed = std::move(carried);
-  decimate(work, params, tol, &seed, carried);
-}
-
-/// Faces of each cell of a side × side XY grid over the mesh's box, by face centroid.
+/// Faces of each block of a square XY grid of cell `size` whose lines lie at `offset` + multiples
+/// of `size` in the mesh's own frame (by face centroid). Blocks are numbered in (y, x) order of
+/// their cells; each block's faces are sorted by their centroids (quantised to `quantum`), so a
+/// block's decimation depends only on the geometry inside it, not on the face order of the
+/// input or on the extent of the mesh around it.
 struct BlockGrid {
   std::vector<uint32_t> face_block;                // per face: its block
-  std::vector<std::vector<uint32_t>> block_faces;  // per block: its faces
+  std::vector<std::vector<uint32_t>> block_faces;  // per block: its faces, in canonical order
 };
 
-BlockGrid cut_into_blocks(const Mesh& dense, int side) {
-  double xmin = INFINITY, ymin = INFINITY, xmax = -INFINITY, ymax = -INFINITY;
-  for (auto v : dense.vertices()) {
-    const Point& q = dense.point(v);
-    xmin = std::min(xmin, q[0]);
-    xmax = std::max(xmax, q[0]);
-    ymin = std::min(ymin, q[1]);
-    ymax = std::max(ymax, q[1]);
+BlockGrid cut_into_blocks(const TriangleSoup& dense, double size, double offset, double quantum) {
+  const std::size_t nf = dense.num_faces();
+  std::vector<std::pair<uint64_t, uint32_t>> cell(nf);  // (packed cell key, face)
+  std::vector<std::array<int64_t, 3>> key(nf);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const Vec3 c = (dense.corner(f, 0) + dense.corner(f, 1) + dense.corner(f, 2)) / 3.0;
+    const int64_t bx = int64_t(std::floor((c.x - offset) / size)), by = int64_t(std::floor((c.y - offset) / size));
+    cell[f] = {(uint64_t(by + (int64_t(1) << 31)) << 32) | uint64_t(bx + (int64_t(1) << 31)), uint32_t(f)};
+    key[f] = {int64_t(std::floor(c.x / quantum)), int64_t(std::floor(c.y / quantum)), int64_t(std::floor(c.z / quantum))};
   }
-  const double cw = std::max((xmax - xmin) / side, 1e-9), ch = std::max((ymax - ymin) / side, 1e-9);
+  std::sort(cell.begin(), cell.end(), [&](const auto& p, const auto& q) {
+    if (p.first != q.first) return p.first < q.first;
+    if (key[p.second] != key[q.second]) return key[p.second] < key[q.second];
+    return p.second < q.second;
+  });
   BlockGrid g;
-  g.face_block.resize(dense.n_faces());
-  g.block_faces.resize(std::size_t(side) * side);
-  for (auto f : dense.faces()) {
-    Point a, b, c;
-    face_points(dense, f, a, b, c);
-    const Point centroid = (a + b + c) / 3.0;
-    const int bx = std::clamp(int((centroid[0] - xmin) / cw), 0, side - 1);
-    const int by = std::clamp(int((centroid[1] - ymin) / ch), 0, side - 1);
-    g.face_block[f.idx()] = uint32_t(by * side + bx);
-    g.block_faces[g.face_block[f.idx()]].push_back(uint32_t(f.idx()));
+  g.face_block.resize(nf);
+  for (std::size_t i = 0; i < nf; ++i) {
+    if (i == 0 || cell[i].first != cell[i - 1].first) g.block_faces.emplace_back();
+    g.block_faces.back().push_back(cell[i].second);
+    g.face_block[cell[i].second] = uint32_t(g.block_faces.size() - 1);
   }
   return g;
 }
 
-/// Per dense vertex: the block of its faces, or kBorder when its faces are in more than one.
+/// Per vertex: the block of its faces, or kBorder when its faces are in more than one.
 constexpr uint32_t kBorder = UINT32_MAX;
 
-std::vector<uint32_t> vertex_blocks(const Mesh& dense, const std::vector<uint32_t>& face_block) {
+std::vector<uint32_t> vertex_blocks(const TriangleSoup& dense, const std::vector<uint32_t>& face_block) {
   constexpr uint32_t kUnset = kBorder - 1;
-  std::vector<uint32_t> vblock(dense.n_vertices(), kUnset);
-  for (auto f : dense.faces())
-    for (auto v : dense.fv_range(f)) {
-      uint32_t& b = vblock[v.idx()];
+  std::vector<uint32_t> vblock(dense.positions.size(), kUnset);
+  for (std::size_t f = 0; f < dense.num_faces(); ++f)
+    for (uint32_t v : dense.triangles[f]) {
+      uint32_t& b = vblock[v];
       if (b == kUnset)
-        b = face_block[f.idx()];
-      else if (b != face_block[f.idx()])
+        b = face_block[f];
+      else if (b != face_block[f])
         b = kBorder;
     }
   return vblock;
@@ -609,32 +608,45 @@ std::vector<uint32_t> vertex_blocks(const Mesh& dense, const std::vector<uint32_
 /// One simplified block, indexed for stitching.
 struct BlockOut {
   std::vector<Point> new_points;              // vertices not on a block border
-  std::vector<std::array<int64_t, 3>> faces;  // >= 0: dense vertex index; < 0: -1 - new index
+  std::vector<std::array<int64_t, 3>> faces;  // >= 0: input vertex index; < 0: -1 - new index
   std::vector<Points> carried;
   std::size_t creases = 0;
 };
 
-/// The faces `fl` of `dense` simplified on their own, border vertices (vblock kBorder) locked.
-/// A block OpenMesh cannot hold on its own comes back as it is (for the final pass).
-BlockOut simplify_block(const Mesh& dense, const std::vector<uint32_t>& fl, const std::vector<uint32_t>& vblock,
-                        const SimplifyParams& params, double tol) {
+/// The faces `fl` of `in` simplified on their own, border vertices (vblock kBorder) locked;
+/// `seed` (per face of `in`, may be null) gives the points the faces already carry (moved out).
+/// A block OpenMesh cannot hold on its own comes back as it is (for the later passes).
+BlockOut simplify_block(const TriangleSoup& in, const std::vector<uint32_t>& fl, const std::vector<uint32_t>& vblock,
+                        std::vector<Points>* seed, const SimplifyParams& params, double tol, double quantum) {
   BlockOut o;
   Mesh m;
   OpenMesh::VPropHandleT<int64_t> gid;
   m.add_property(gid);
   std::unordered_map<uint32_t, Mesh::VertexHandle> vmap;
   vmap.reserve(fl.size());
+  // Each face starts at its corner of smallest quantised position: with the canonical face
+  // order, the halfedge mesh (and so every tie of the greedy order) follows the geometry.
+  auto corner_key = [&](uint32_t v) {
+    const Vec3& q = in.positions[v];
+    return std::array<int64_t, 3>{int64_t(std::floor(q.x / quantum)), int64_t(std::floor(q.y / quantum)),
+                                  int64_t(std::floor(q.z / quantum))};
+  };
   bool ok = true;
   for (uint32_t fi : fl) {
+    Tri t = in.triangles[fi];
+    int first = 0;
+    for (int k = 1; k < 3; ++k)
+      if (corner_key(t[k]) < corner_key(t[first])) first = k;
     Mesh::VertexHandle fvh[3];
-    int k = 0;
-    for (auto v : dense.fv_range(Mesh::FaceHandle(int(fi)))) {
-      auto it = vmap.find(uint32_t(v.idx()));
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = t[(first + k) % 3];
+      auto it = vmap.find(v);
       if (it == vmap.end()) {
-        it = vmap.emplace(uint32_t(v.idx()), m.add_vertex(dense.point(v))).first;
-        m.property(gid, it->second) = v.idx();
+        const Vec3& q = in.positions[v];
+        it = vmap.emplace(v, m.add_vertex(Point(q.x, q.y, q.z))).first;
+        m.property(gid, it->second) = v;
       }
-      fvh[k++] = it->second;
+      fvh[k] = it->second;
     }
     if (!m.add_face(fvh[0], fvh[1], fvh[2]).is_valid()) {
       ok = false;
@@ -643,19 +655,23 @@ BlockOut simplify_block(const Mesh& dense, const std::vector<uint32_t>& fl, cons
   }
   if (!ok) {
     for (uint32_t fi : fl) {
-      std::array<int64_t, 3> t{};
-      int k = 0;
-      for (auto v : dense.fv_range(Mesh::FaceHandle(int(fi)))) t[k++] = v.idx();
-      o.faces.push_back(t);
+      const Tri& t = in.triangles[fi];
+      o.faces.push_back({t[0], t[1], t[2]});
+      o.carried.push_back(seed ? std::move((*seed)[fi]) : Points());
     }
-    o.carried.assign(fl.size(), Points());
     return o;
   }
   request_status(m);
   for (auto v : m.vertices())
     if (vblock[m.property(gid, v)] == kBorder) m.status(v).set_locked(true);
   o.creases = mark_creases(m, params.crease_angle_deg);
-  decimate(m, params, tol, nullptr, o.carried);
+  if (seed) {
+    std::vector<Points> own(fl.size());  // faces were added in the order of fl
+    for (std::size_t i = 0; i < fl.size(); ++i) own[i] = std::move((*seed)[fl[i]]);
+    decimate(m, params, tol, &own, o.carried);
+  } else {
+    decimate(m, params, tol, nullptr, o.carried);
+  }
   std::vector<int64_t> idx(m.n_vertices());
   for (auto v : m.vertices()) {
     if (m.status(v).locked()) {
@@ -674,21 +690,25 @@ BlockOut simplify_block(const Mesh& dense, const std::vector<uint32_t>& fl, cons
   return o;
 }
 
-/// The blocks joined into one soup: border vertices shared by their dense index, block
-/// vertices appended. `seed` gets the carried points per joined face; `outs` is emptied.
-/// Adds the blocks' crease counts to `creases`.
-TriangleSoup stitch_blocks(const Mesh& dense, std::vector<BlockOut>& outs, std::vector<Points>& seed,
-                           std::size_t& creases) {
+/// The blocks joined into one soup: border vertices shared by their input index, block
+/// vertices appended. `seed` gets the carried points per joined face, `from_border` whether
+/// each joined vertex is an input border vertex (its input index in `border_of`); `outs` is
+/// emptied. Adds the blocks' crease counts to `creases`.
+TriangleSoup stitch_blocks(const TriangleSoup& in, std::vector<BlockOut>& outs, std::vector<Points>& seed,
+                           std::vector<int64_t>& border_of, std::size_t& creases) {
   TriangleSoup joined;
-  std::vector<int64_t> border_id(dense.n_vertices(), -1);
+  std::vector<int64_t> border_id(in.positions.size(), -1);
   std::size_t total_faces = 0;
   for (const BlockOut& o : outs) total_faces += o.faces.size();
   joined.triangles.reserve(total_faces);
+  seed.clear();
   seed.reserve(total_faces);
+  border_of.clear();
   for (BlockOut& o : outs) {
     creases += o.creases;
     const std::size_t base = joined.positions.size();
     for (const Point& q : o.new_points) joined.positions.push_back({q[0], q[1], q[2]});
+    border_of.resize(joined.positions.size(), -1);
     for (std::size_t i = 0; i < o.faces.size(); ++i) {
       Tri t{};
       for (int k = 0; k < 3; ++k) {
@@ -698,8 +718,8 @@ TriangleSoup stitch_blocks(const Mesh& dense, std::vector<BlockOut>& outs, std::
         } else {
           if (border_id[g] < 0) {
             border_id[g] = int64_t(joined.positions.size());
-            const Point& q = dense.point(Mesh::VertexHandle(int(g)));
-            joined.positions.push_back({q[0], q[1], q[2]});
+            joined.positions.push_back(in.positions[std::size_t(g)]);
+            border_of.push_back(g);
           }
           t[k] = uint32_t(border_id[g]);
         }
@@ -712,6 +732,88 @@ TriangleSoup stitch_blocks(const Mesh& dense, std::vector<BlockOut>& outs, std::
   return joined;
 }
 
+/// One pass of the block scheme: `in` cut into blocks on the grid (size, offset), every block
+/// decimated on its own (in parallel) with its border vertices locked, the blocks stitched.
+/// `seed` (per face of `in`, may be empty) in, the carried points per face of the result out.
+TriangleSoup block_pass(const TriangleSoup& in, std::vector<Points>& seed, double size, double offset,
+                        const SimplifyParams& params, double tol, int threads, std::vector<int64_t>& border_of,
+                        std::size_t& blocks, std::size_t& creases) {
+  const double quantum = tol / 32.0;
+  const BlockGrid grid = cut_into_blocks(in, size, offset, quantum);
+  const std::vector<uint32_t> vblock = vertex_blocks(in, grid.face_block);
+  const std::size_t nb = grid.block_faces.size();
+  blocks = nb;
+  std::vector<BlockOut> outs(nb);
+  std::vector<Points>* seeds = seed.empty() ? nullptr : &seed;
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t(0), nb, std::size_t(1), [&](std::size_t b) {
+      outs[b] = simplify_block(in, grid.block_faces[b], vblock, seeds, params, tol, quantum);
+    });
+  });
+  std::vector<Points> carried;
+  TriangleSoup joined = stitch_blocks(in, outs, carried, border_of, creases);
+  seed = std::move(carried);
+  return joined;
+}
+
+/// The block scheme over an indexed, manifold soup (docs/simplify.md, "Blocks"): a pass over
+/// blocks on a grid fixed in the mesh's frame, a second pass over the grid shifted by half a
+/// block (the first pass's borders are inside its blocks), then a last pass over the whole mesh
+/// that may move only the second pass's border vertices. The blocks make the thread count
+/// irrelevant; the last pass orders its collapses by cost and position, so that away from the
+/// edge of the input (a site tile or the whole site) the result follows the local geometry.
+void simplify_by_blocks(const TriangleSoup& dense, const SimplifyParams& params, int threads, SimplifyResult& r) {
+  const double size = params.block_size > 0 ? params.block_size : 100.0 * params.voxel_size;
+  auto t0 = Clock::now();
+  std::vector<Points> seed;
+  std::vector<int64_t> border1, border2;
+  std::size_t creases_second = 0, blocks_second = 0;
+  TriangleSoup first = block_pass(dense, seed, size, 0.0, params, r.max_error, threads, border1, r.blocks, r.crease_edges);
+  TriangleSoup second =
+      block_pass(first, seed, size, 0.5 * size, params, r.max_error, threads, border2, blocks_second, creases_second);
+  r.seconds_blocks = seconds_since(t0);
+  t0 = Clock::now();
+  Mesh work = mesh_from_soup(second);
+  first = TriangleSoup();
+  second = TriangleSoup();
+  prepare(work, params.crease_angle_deg);
+  // Free: the second pass's border vertices and every vertex within `band` of its grid lines
+  // (in XY), where the locked borders kept the second pass from coarsening.
+  const double band = 0.2 * size;
+  auto near_line = [&](double x) {
+    const double t = (x - 0.5 * size) / size;
+    return std::abs(t - std::round(t)) * size < band;
+  };
+  for (auto v : work.vertices()) {
+    const Point& q = work.point(v);
+    const bool free = border2[std::size_t(v.idx())] >= 0 || near_line(q[0]) || near_line(q[1]);
+    work.status(v).set_locked(!free);
+  }
+  std::vector<Points> carried;
+  decimate(work, params, r.max_error, &seed, carried);
+  for (auto v : work.vertices()) work.status(v).set_locked(false);
+  r.seconds_final = seconds_since(t0);
+  r.mesh = std::move(work);
+}
+
+SimplifyResult start_result(std::size_t faces, std::size_t vertices, const SimplifyParams& params) {
+  SimplifyResult r;
+  r.max_error = params.max_error > 0 ? params.max_error : 0.5 * params.voxel_size;
+  r.faces_before = faces;
+  r.vertices_before = vertices;
+  return r;
+}
+
+int thread_count(const SimplifyParams& params) {
+  return params.threads > 0 ? params.threads : tbb::this_task_arena::max_concurrency();
+}
+
+void finish_result(SimplifyResult& r) {
+  r.faces_after = r.mesh.n_faces();
+  r.vertices_after = r.mesh.n_vertices();
+}
+
 }  // namespace
 
 double min_triangle_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
@@ -720,55 +822,20 @@ double min_triangle_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
 
 SimplifyResult simplify(const TriangleSoup& dense, const SimplifyParams& params) {
   check_params(params);
-  return simplify(mesh_from_soup(dense), params);
+  for (const Tri& t : dense.triangles)
+    for (uint32_t v : t)
+      if (v >= dense.positions.size()) throw InputError("mesh", "a face refers to a vertex that does not exist");
+  SimplifyResult r = start_result(dense.num_faces(), dense.positions.size(), params);
+  if (dense.num_faces() == 0) return r;
+  simplify_by_blocks(dense, params, thread_count(params), r);
+  finish_result(r);
+  return r;
 }
 
 SimplifyResult simplify(const SurfaceMesh& dense, const SimplifyParams& params) {
   check_params(params);
-  SimplifyResult r;
-  r.max_error = params.max_error > 0 ? params.max_error : 0.5 * params.voxel_size;
-  r.faces_before = dense.n_faces();
-  r.vertices_before = dense.n_vertices();
-  if (dense.n_faces() == 0) return r;
-  const int threads = params.threads > 0 ? params.threads : tbb::this_task_arena::max_concurrency();
-  const int side = block_grid_side(dense.n_faces(), threads, params.block_faces);
-  std::vector<Points> carried;
-  Mesh work;
-  if (side == 1) {
-    work = dense;
-    r.crease_edges = prepare(work, params.crease_angle_deg);
-    r.seconds_blocks = 0;
-    const auto t0 = Clock::now();
-    simplify_in_one_block(work, params, r.max_error, carried);
-    r.seconds_final = seconds_since(t0);
-  } else {
-    // First pass: each block on its own, its border vertices (shared with another block) locked.
-    auto t0 = Clock::now();
-    const BlockGrid grid = cut_into_blocks(dense, side);
-    const std::vector<uint32_t> vblock = vertex_blocks(dense, grid.face_block);
-    const std::size_t nb = grid.block_faces.size();
-    std::vector<BlockOut> outs(nb);
-    tbb::task_arena arena(threads);
-    arena.execute([&] {
-      tbb::parallel_for(std::size_t(0), nb, std::size_t(1), [&](std::size_t b) {
-        if (!grid.block_faces[b].empty()) outs[b] = simplify_block(dense, grid.block_faces[b], vblock, params, r.max_error);
-      });
-    });
-    r.seconds_blocks = seconds_since(t0);
-    r.blocks = nb;
-    // Stitch, then a second pass over the whole (already small) mesh: nothing locked, the first
-    // pass's removed vertices still carried, so the bound holds for both passes together.
-    t0 = Clock::now();
-    std::vector<Points> seed;
-    work = mesh_from_soup(stitch_blocks(dense, outs, seed, r.crease_edges));
-    prepare(work, params.crease_angle_deg);
-    decimate(work, params, r.max_error, &seed, carried);
-    r.seconds_final = seconds_since(t0);
-  }
-  r.mesh = std::move(work);
-  r.faces_after = r.mesh.n_faces();
-  r.vertices_after = r.mesh.n_vertices();
-  return r;
+  if (dense.n_faces() == 0) return start_result(0, dense.n_vertices(), params);
+  return simplify(soup_from_mesh(dense), params);
 }
 
 }  // namespace owt

@@ -21,9 +21,9 @@
 ///      within `max_error` of where it was); topology checks of OpenMesh keep the mesh manifold.
 ///  - blocks: the mesh is cut into square XY blocks on a grid fixed in its frame, each
 ///    simplified on its own (in parallel) with its border vertices locked; then again over the
-///    grid shifted by half a block; then one serial pass in which only the second pass's border
-///    vertices and those near its grid lines move. The removed vertices stay carried across the
-///    passes, so the bound holds over all of them. The result does not depend on the thread
+///    grid shifted by half a block; then the same two grids again over the result, the last
+///    pass moving only the vertices the third had to lock. The removed vertices stay carried
+///    across the passes, so the bound holds over all of them. The result does not depend on the thread
 ///    count; faces and equal-cost collapses are taken in an order fixed by their positions, so
 ///    a crop of the same dense surface is simplified like the whole away from its edge.
 #include <owt/mesh.hpp>
@@ -65,8 +65,8 @@ struct SimplifyResult {
   std::size_t blocks = 1;              ///< blocks of the first pass
   std::size_t crease_edges = 0;        ///< dense edges marked as creases
   double max_error = 0;                ///< the bound used (metres)
-  double seconds_blocks = 0;  ///< the two block passes
-  double seconds_final = 0;   ///< the serial pass along the second pass's borders
+  double seconds_blocks = 0;  ///< the first two block passes (over the dense surface)
+  double seconds_final = 0;   ///< the last two block passes
 };
 
 /// Simplifies `dense` (a manifold, consistently oriented mesh, e.g. the remesh output; it may

@@ -252,10 +252,14 @@ std::vector<double> nearest_distances(const TriangleSoup& target, const std::vec
             if (!in_tile[t].empty()) tile_faces_of[t].push_back(static_cast<uint32_t>(f));
           }
       }
-    std::vector<std::size_t> left;
-    for (std::size_t t = 0; t < in_tile.size(); ++t) {
+    // Tiles in parallel, each tree built and queried by one thread (CGAL builds a tree on one
+    // thread, and that build is most of the cost); the single last tile queries in parallel.
+    std::vector<std::size_t> busy;
+    for (std::size_t t = 0; t < in_tile.size(); ++t)
+      if (!in_tile[t].empty()) busy.push_back(t);
+    std::vector<std::vector<std::size_t>> left_of(in_tile.size());
+    auto run_tile = [&](std::size_t t, int query_threads) {
       const std::vector<std::size_t>& ids = in_tile[t];
-      if (ids.empty()) continue;
       std::unique_ptr<measure_detail::NearestTriangle> tree;
       if (g > 1) {
         tree = std::make_unique<measure_detail::NearestTriangle>(faces_of(target, tile_faces_of[t]));
@@ -265,12 +269,22 @@ std::vector<double> nearest_distances(const TriangleSoup& target, const std::vec
       }
       std::vector<Vec3> q(ids.size());
       for (std::size_t k = 0; k < ids.size(); ++k) q[k] = points[ids[k]];
-      const std::vector<double> dk = tree->distances(q, threads);
+      const std::vector<double> dk = tree->distances(q, query_threads);
       for (std::size_t k = 0; k < ids.size(); ++k) {
         if (dk[k] <= margin) d[ids[k]] = dk[k];
-        else left.push_back(ids[k]);
+        else left_of[t].push_back(ids[k]);
       }
+    };
+    if (busy.size() == 1) {
+      run_tile(busy[0], threads);
+    } else {
+      tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+      arena.execute([&] {
+        tbb::parallel_for(std::size_t(0), busy.size(), std::size_t(1), [&](std::size_t i) { run_tile(busy[i], 1); });
+      });
     }
+    std::vector<std::size_t> left;
+    for (const auto& l : left_of) left.insert(left.end(), l.begin(), l.end());
     todo = std::move(left);
     g = std::max(1, g / 4);
   }

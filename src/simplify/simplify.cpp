@@ -20,6 +20,7 @@
 #include <memory>
 #include <queue>
 #include <unordered_map>
+#include <unordered_set>
 
 namespace owt {
 
@@ -546,13 +547,6 @@ void check_params(const SimplifyParams& p) {
 
 // --- the steps of simplify() (docs/simplify.md, "Algorithm") --------------------------------
 
-/// Requests the status and face normals of `m` and marks its creases; returns the number of
-/// crease edges.
-std::size_t prepare(Mesh& m, double crease_angle_deg) {
-  request_status(m);
-  return mark_creases(m, crease_angle_deg);
-}
-
 /// Faces of each block of a square XY grid of cell `size` whose lines lie at `offset` + multiples
 /// of `size` in the mesh's own frame (by face centroid). Blocks are numbered in (y, x) order of
 /// their cells; each block's faces are sorted by their centroids (quantised to `quantum`), so a
@@ -565,26 +559,56 @@ struct BlockGrid {
 
 BlockGrid cut_into_blocks(const TriangleSoup& dense, double size, double offset, double quantum) {
   const std::size_t nf = dense.num_faces();
-  std::vector<std::pair<uint64_t, uint32_t>> cell(nf);  // (packed cell key, face)
-  std::vector<std::array<int64_t, 3>> key(nf);
-  for (std::size_t f = 0; f < nf; ++f) {
-    const Vec3 c = (dense.corner(f, 0) + dense.corner(f, 1) + dense.corner(f, 2)) / 3.0;
+  auto centroid = [&](std::size_t f) { return (dense.corner(f, 0) + dense.corner(f, 1) + dense.corner(f, 2)) / 3.0; };
+  auto cell_of = [&](const Vec3& c) {
     const int64_t bx = int64_t(std::floor((c.x - offset) / size)), by = int64_t(std::floor((c.y - offset) / size));
-    cell[f] = {(uint64_t(by + (int64_t(1) << 31)) << 32) | uint64_t(bx + (int64_t(1) << 31)), uint32_t(f)};
-    key[f] = {int64_t(std::floor(c.x / quantum)), int64_t(std::floor(c.y / quantum)), int64_t(std::floor(c.z / quantum))};
+    return (uint64_t(by + (int64_t(1) << 31)) << 32) | uint64_t(bx + (int64_t(1) << 31));
+  };
+  // Blocks numbered in (y, x) order of their cells; consecutive faces mostly share a cell.
+  std::vector<uint64_t> cells;
+  {
+    std::unordered_set<uint64_t> seen;
+    uint64_t last = 0;
+    for (std::size_t f = 0; f < nf; ++f) {
+      const uint64_t k = cell_of(centroid(f));
+      if (f == 0 || k != last) seen.insert(k);
+      last = k;
+    }
+    cells.assign(seen.begin(), seen.end());
+    std::sort(cells.begin(), cells.end());
   }
-  std::sort(cell.begin(), cell.end(), [&](const auto& p, const auto& q) {
-    if (p.first != q.first) return p.first < q.first;
-    if (key[p.second] != key[q.second]) return key[p.second] < key[q.second];
-    return p.second < q.second;
-  });
+  std::unordered_map<uint64_t, uint32_t> index;
+  for (std::size_t b = 0; b < cells.size(); ++b) index.emplace(cells[b], uint32_t(b));
   BlockGrid g;
   g.face_block.resize(nf);
-  for (std::size_t i = 0; i < nf; ++i) {
-    if (i == 0 || cell[i].first != cell[i - 1].first) g.block_faces.emplace_back();
-    g.block_faces.back().push_back(cell[i].second);
-    g.face_block[cell[i].second] = uint32_t(g.block_faces.size() - 1);
+  std::vector<std::size_t> count(cells.size(), 0);
+  {
+    uint64_t last = 0;
+    uint32_t last_block = 0;
+    for (std::size_t f = 0; f < nf; ++f) {
+      const uint64_t k = cell_of(centroid(f));
+      if (f == 0 || k != last) last_block = index.at(k);
+      last = k;
+      g.face_block[f] = last_block;
+      ++count[last_block];
+    }
   }
+  g.block_faces.resize(cells.size());
+  for (std::size_t b = 0; b < cells.size(); ++b) g.block_faces[b].reserve(count[b]);
+  for (std::size_t f = 0; f < nf; ++f) g.block_faces[g.face_block[f]].push_back(uint32_t(f));
+  // Within a block: faces by quantised centroid, then index (unique, so the order is fixed).
+  tbb::parallel_for(std::size_t(0), cells.size(), std::size_t(1), [&](std::size_t b) {
+    std::vector<std::pair<std::array<int64_t, 3>, uint32_t>> keyed(g.block_faces[b].size());
+    for (std::size_t i = 0; i < keyed.size(); ++i) {
+      const uint32_t f = g.block_faces[b][i];
+      const Vec3 c = centroid(f);
+      keyed[i] = {{int64_t(std::floor(c.x / quantum)), int64_t(std::floor(c.y / quantum)),
+                   int64_t(std::floor(c.z / quantum))},
+                  f};
+    }
+    std::sort(keyed.begin(), keyed.end());
+    for (std::size_t i = 0; i < keyed.size(); ++i) g.block_faces[b][i] = keyed[i].second;
+  });
   return g;
 }
 
@@ -613,11 +637,31 @@ struct BlockOut {
   std::size_t creases = 0;
 };
 
-/// The faces `fl` of `in` simplified on their own, border vertices (vblock kBorder) locked;
-/// `seed` (per face of `in`, may be null) gives the points the faces already carry (moved out).
-/// A block OpenMesh cannot hold on its own comes back as it is (for the later passes).
+/// The block's faces as they are (input vertex indices), with their carried points.
+BlockOut pass_through(const TriangleSoup& in, const std::vector<uint32_t>& fl, std::vector<Points>* seed) {
+  BlockOut o;
+  for (uint32_t fi : fl) {
+    const Tri& t = in.triangles[fi];
+    o.faces.push_back({t[0], t[1], t[2]});
+    o.carried.push_back(seed ? std::move((*seed)[fi]) : Points());
+  }
+  return o;
+}
+
+/// The faces `fl` of `in` simplified on their own, border vertices (vblock kBorder) and, when
+/// `movable` is given, the vertices it marks 0 locked; `seed` (per face of `in`, may be null)
+/// gives the points the faces already carry (moved out). A block without a vertex that may
+/// move, or one OpenMesh cannot hold on its own, comes back as it is.
 BlockOut simplify_block(const TriangleSoup& in, const std::vector<uint32_t>& fl, const std::vector<uint32_t>& vblock,
-                        std::vector<Points>* seed, const SimplifyParams& params, double tol, double quantum) {
+                        const std::vector<char>* movable, std::vector<Points>* seed, const SimplifyParams& params,
+                        double tol, double quantum) {
+  auto may_move = [&](uint32_t v) { return vblock[v] != kBorder && (!movable || (*movable)[v]); };
+  if (movable) {
+    bool any = false;
+    for (uint32_t fi : fl)
+      for (uint32_t v : in.triangles[fi]) any = any || may_move(v);
+    if (!any) return pass_through(in, fl, seed);
+  }
   BlockOut o;
   Mesh m;
   OpenMesh::VPropHandleT<int64_t> gid;
@@ -653,17 +697,10 @@ BlockOut simplify_block(const TriangleSoup& in, const std::vector<uint32_t>& fl,
       break;
     }
   }
-  if (!ok) {
-    for (uint32_t fi : fl) {
-      const Tri& t = in.triangles[fi];
-      o.faces.push_back({t[0], t[1], t[2]});
-      o.carried.push_back(seed ? std::move((*seed)[fi]) : Points());
-    }
-    return o;
-  }
+  if (!ok) return pass_through(in, fl, seed);
   request_status(m);
   for (auto v : m.vertices())
-    if (vblock[m.property(gid, v)] == kBorder) m.status(v).set_locked(true);
+    if (!may_move(uint32_t(m.property(gid, v)))) m.status(v).set_locked(true);
   o.creases = mark_creases(m, params.crease_angle_deg);
   if (seed) {
     std::vector<Points> own(fl.size());  // faces were added in the order of fl
@@ -733,68 +770,70 @@ TriangleSoup stitch_blocks(const TriangleSoup& in, std::vector<BlockOut>& outs, 
 }
 
 /// One pass of the block scheme: `in` cut into blocks on the grid (size, offset), every block
-/// decimated on its own (in parallel) with its border vertices locked, the blocks stitched.
-/// `seed` (per face of `in`, may be empty) in, the carried points per face of the result out.
+/// decimated on its own (in parallel) with its border vertices (and those `movable` marks 0,
+/// when given) locked, the blocks stitched. `seed` (per face of `in`, may be empty) in, the
+/// carried points per face of the result out; per vertex of the result out: `kept_of`, its
+/// index in `in` when it was kept by index (-1 for a vertex a block created), and `on_border`,
+/// whether it is a vertex of `in` on a block border of this pass.
 TriangleSoup block_pass(const TriangleSoup& in, std::vector<Points>& seed, double size, double offset,
-                        const SimplifyParams& params, double tol, int threads, std::vector<int64_t>& border_of,
-                        std::size_t& blocks, std::size_t& creases) {
+                        const std::vector<char>* movable, const SimplifyParams& params, double tol, int threads,
+                        std::vector<int64_t>& kept_of, std::vector<char>& on_border, std::size_t& blocks,
+                        std::size_t& creases) {
   const double quantum = tol / 32.0;
-  const BlockGrid grid = cut_into_blocks(in, size, offset, quantum);
+  tbb::task_arena arena(threads);
+  BlockGrid grid;
+  arena.execute([&] { grid = cut_into_blocks(in, size, offset, quantum); });
   const std::vector<uint32_t> vblock = vertex_blocks(in, grid.face_block);
   const std::size_t nb = grid.block_faces.size();
   blocks = nb;
   std::vector<BlockOut> outs(nb);
   std::vector<Points>* seeds = seed.empty() ? nullptr : &seed;
-  tbb::task_arena arena(threads);
   arena.execute([&] {
     tbb::parallel_for(std::size_t(0), nb, std::size_t(1), [&](std::size_t b) {
-      outs[b] = simplify_block(in, grid.block_faces[b], vblock, seeds, params, tol, quantum);
+      outs[b] = simplify_block(in, grid.block_faces[b], vblock, movable, seeds, params, tol, quantum);
     });
   });
   std::vector<Points> carried;
-  TriangleSoup joined = stitch_blocks(in, outs, carried, border_of, creases);
+  TriangleSoup joined = stitch_blocks(in, outs, carried, kept_of, creases);
   seed = std::move(carried);
+  on_border.assign(joined.positions.size(), 0);
+  for (std::size_t j = 0; j < kept_of.size(); ++j)
+    on_border[j] = kept_of[j] >= 0 && vblock[std::size_t(kept_of[j])] == kBorder;
   return joined;
 }
 
-/// The block scheme over an indexed, manifold soup (docs/simplify.md, "Blocks"): a pass over
-/// blocks on a grid fixed in the mesh's frame, a second pass over the grid shifted by half a
-/// block (the first pass's borders are inside its blocks), then a last pass over the whole mesh
-/// that may move only the second pass's border vertices. The blocks make the thread count
-/// irrelevant; the last pass orders its collapses by cost and position, so that away from the
-/// edge of the input (a site tile or the whole site) the result follows the local geometry.
+/// The block scheme over an indexed, manifold soup (docs/simplify.md, "Blocks"): four block
+/// passes on grids fixed in the mesh's frame, each parallel over its blocks with the block
+/// borders locked. (1) offset 0 over the dense surface; (2) offset half a block, so that pass
+/// 1's borders are inside its blocks; (3) offset 0 again over everything, now a few large
+/// faces per block; (4) offset half a block, where only pass 3's border vertices may move.
+/// Every vertex's fate depends only on the surface within a few blocks of it: neither the
+/// thread count nor the extent of the input changes the result away from its edge.
 void simplify_by_blocks(const TriangleSoup& dense, const SimplifyParams& params, int threads, SimplifyResult& r) {
   const double size = params.block_size > 0 ? params.block_size : 100.0 * params.voxel_size;
+  const double tol = r.max_error;
   auto t0 = Clock::now();
   std::vector<Points> seed;
-  std::vector<int64_t> border1, border2;
-  std::size_t creases_second = 0, blocks_second = 0;
-  TriangleSoup first = block_pass(dense, seed, size, 0.0, params, r.max_error, threads, border1, r.blocks, r.crease_edges);
-  TriangleSoup second =
-      block_pass(first, seed, size, 0.5 * size, params, r.max_error, threads, border2, blocks_second, creases_second);
+  std::vector<char> on_border;
+  std::vector<int64_t> kept_of;
+  std::size_t creases_later = 0, blocks_later = 0;
+  TriangleSoup first =
+      block_pass(dense, seed, size, 0.0, nullptr, params, tol, threads, kept_of, on_border, r.blocks, r.crease_edges);
+  TriangleSoup second = block_pass(first, seed, size, 0.5 * size, nullptr, params, tol, threads, kept_of, on_border,
+                                   blocks_later, creases_later);
+  first = TriangleSoup();
   r.seconds_blocks = seconds_since(t0);
   t0 = Clock::now();
-  Mesh work = mesh_from_soup(second);
-  first = TriangleSoup();
+  TriangleSoup third = block_pass(second, seed, size, 0.0, nullptr, params, tol, threads, kept_of, on_border,
+                                  blocks_later, creases_later);
   second = TriangleSoup();
-  prepare(work, params.crease_angle_deg);
-  // Free: the second pass's border vertices and every vertex within `band` of its grid lines
-  // (in XY), where the locked borders kept the second pass from coarsening.
-  const double band = 0.2 * size;
-  auto near_line = [&](double x) {
-    const double t = (x - 0.5 * size) / size;
-    return std::abs(t - std::round(t)) * size < band;
-  };
-  for (auto v : work.vertices()) {
-    const Point& q = work.point(v);
-    const bool free = border2[std::size_t(v.idx())] >= 0 || near_line(q[0]) || near_line(q[1]);
-    work.status(v).set_locked(!free);
-  }
-  std::vector<Points> carried;
-  decimate(work, params, r.max_error, &seed, carried);
-  for (auto v : work.vertices()) work.status(v).set_locked(false);
+  const std::vector<char> movable4 = on_border;  // pass 3's border vertices, per vertex of `third`
+  TriangleSoup fourth = block_pass(third, seed, size, 0.5 * size, &movable4, params, tol, threads, kept_of, on_border,
+                                   blocks_later, creases_later);
+  third = TriangleSoup();
+  seed = std::vector<Points>();
+  r.mesh = mesh_from_soup(fourth);
   r.seconds_final = seconds_since(t0);
-  r.mesh = std::move(work);
 }
 
 SimplifyResult start_result(std::size_t faces, std::size_t vertices, const SimplifyParams& params) {

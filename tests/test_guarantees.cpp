@@ -242,6 +242,32 @@ TEST(Guarantees, PerImageAndTotalTextureBudget) {
   }
 }
 
+TEST(Guarantees, OnlyTexturesOfUsedMaterialsAreDecodedAndCounted) {
+  // A crop (a site tile) keeps the whole input's material list: the textures no face uses are
+  // neither decoded nor counted against the budget, nor read at all (b does not exist).
+  TempDir d;
+  const std::string a = write_test_image(d.file("a.png"), 512, 512);  // 768 KiB decoded
+  const std::string c = write_test_image(d.file("c.png"), 512, 512);
+  owt::TriangleSoup soup;
+  soup.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  soup.triangles = {{0, 1, 2}};
+  soup.face_material = {0};
+  soup.materials.resize(3);
+  soup.materials[0].texture_path = a;
+  soup.materials[1].texture_path = d.file("b.png");
+  soup.materials[2].texture_path = c;
+  BudgetGuard budget(2.5 * 1024 * 1024);  // half = 1.25 MiB: one fits, two do not
+  const std::vector<owt::Image> t = owt::load_textures(soup);
+  ASSERT_EQ(t.size(), 3u);
+  EXPECT_EQ(t[0].width, 512);
+  EXPECT_TRUE(t[1].empty());
+  EXPECT_TRUE(t[2].empty());
+  soup.face_material = {2};
+  EXPECT_EQ(owt::load_textures(soup)[2].width, 512);
+  soup.face_material = {1};
+  EXPECT_THROW(owt::load_textures(soup), owt::InputError);  // used and missing: an error again
+}
+
 TEST(Guarantees, CliRefusesImageBombNamingTheFile) {
   TempDir d;
   const std::string small = write_test_image(d.file("small.jpg"), 256, 192);

@@ -86,8 +86,8 @@ struct TexturedMesh {
   double seconds_charts = 0, seconds_param = 0, seconds_pack = 0;
 };
 
-/// Decoded textures of a soup, indexed like its materials (an empty Image for an untextured one).
-/// Throws InputError when a texture cannot be decoded.
+/// Decoded textures of a soup, indexed like its materials (an empty Image for an untextured
+/// material and for one no face uses). Throws InputError when a texture cannot be decoded.
 std::vector<Image> load_textures(const TriangleSoup& soup);
 
 /// Colour (RGB in [0,1]) of `soup` at a point of face `face` given by barycentric coordinates

@@ -166,12 +166,20 @@ std::vector<uint32_t> weld_exact(const TriangleSoup& soup, std::size_t* count) {
 }  // namespace tex
 
 std::vector<Image> load_textures(const TriangleSoup& soup) {
+  // Only the materials some face uses are decoded: a crop (a site tile) keeps the material list
+  // of the whole input, and decoding every texture of a site would make each tile pay for all.
+  std::vector<char> used(soup.materials.size(), soup.has_materials() ? 0 : 1);
+  for (std::size_t f = 0; f < soup.num_faces() && soup.has_materials(); ++f) {
+    const int32_t m = soup.material_of(f);
+    if (m >= 0 && std::size_t(m) < used.size()) used[std::size_t(m)] = 1;
+  }
   // All textures together must fit half the memory budget; checked from the headers before any
   // is decoded. The error names the texture that crosses the limit.
   double total = 0;
   std::size_t count = 0;
-  for (const Material& m : soup.materials) {
-    if (!m.textured()) continue;
+  for (std::size_t i = 0; i < soup.materials.size(); ++i) {
+    const Material& m = soup.materials[i];
+    if (!m.textured() || !used[i]) continue;
     total += material_texture_decode_bytes(m);
     ++count;
     if (total > 0.5 * memory_budget_bytes())
@@ -181,7 +189,10 @@ std::vector<Image> load_textures(const TriangleSoup& soup) {
   }
   std::vector<Image> out;
   out.reserve(soup.materials.size());
-  for (const Material& m : soup.materials) out.push_back(m.textured() ? load_material_texture(m) : Image{});
+  for (std::size_t i = 0; i < soup.materials.size(); ++i) {
+    const Material& m = soup.materials[i];
+    out.push_back(m.textured() && used[i] ? load_material_texture(m) : Image{});
+  }
   return out;
 }
 

@@ -13,6 +13,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -32,6 +33,14 @@ using Points = std::vector<Point>;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+/// Positions are compared at 1/kQuantaPerBound of the bound: the keys that put faces, face
+/// corners and equal-cost collapses in an order fixed by the geometry (docs/simplify.md, Blocks).
+constexpr double kQuantaPerBound = 32;
+
+std::array<int64_t, 3> quantised(double x, double y, double z, double quantum) {
+  return {int64_t(std::floor(x / quantum)), int64_t(std::floor(y / quantum)), int64_t(std::floor(z / quantum))};
+}
 
 /// Squared distance from p to triangle (a, b, c) (closest point by region, Ericson 5.1.5).
 double dist2_point_triangle(const Point& p, const Point& a, const Point& b, const Point& c) {
@@ -190,12 +199,12 @@ class LazyDecimater {
     bool operator<(const Entry& o) const { return cost > o.cost || (cost == o.cost && key > o.key); }  // min-heap
   };
 
-  /// v's position quantised to 1/32 of the bound, 21 bits per axis (wrapping every 2^21 steps).
+  /// v's quantised position packed in 21 bits per axis (wrapping every 2^21 steps).
   uint64_t position_key(VH v) const {
     const Point& p = m_.point(v);
-    const double q = tol_ / 32.0;
-    auto axis = [&](double x) { return uint64_t(int64_t(std::floor(x / q))) & ((uint64_t(1) << 21) - 1); };
-    return (axis(p[0]) << 42) | (axis(p[1]) << 21) | axis(p[2]);
+    const std::array<int64_t, 3> k = quantised(p[0], p[1], p[2], tol_ / kQuantaPerBound);
+    auto axis = [](int64_t x) { return uint64_t(x) & ((uint64_t(1) << 21) - 1); };
+    return (axis(k[0]) << 42) | (axis(k[1]) << 21) | axis(k[2]);
   }
 
   static simplify_detail::Vec vec(const Point& p) { return {p[0], p[1], p[2]}; }
@@ -602,9 +611,7 @@ BlockGrid cut_into_blocks(const TriangleSoup& dense, double size, double offset,
     for (std::size_t i = 0; i < keyed.size(); ++i) {
       const uint32_t f = g.block_faces[b][i];
       const Vec3 c = centroid(f);
-      keyed[i] = {{int64_t(std::floor(c.x / quantum)), int64_t(std::floor(c.y / quantum)),
-                   int64_t(std::floor(c.z / quantum))},
-                  f};
+      keyed[i] = {quantised(c.x, c.y, c.z, quantum), f};
     }
     std::sort(keyed.begin(), keyed.end());
     for (std::size_t i = 0; i < keyed.size(); ++i) g.block_faces[b][i] = keyed[i].second;
@@ -656,12 +663,11 @@ BlockOut simplify_block(const TriangleSoup& in, const std::vector<uint32_t>& fl,
                         const std::vector<char>* movable, std::vector<Points>* seed, const SimplifyParams& params,
                         double tol, double quantum) {
   auto may_move = [&](uint32_t v) { return vblock[v] != kBorder && (!movable || (*movable)[v]); };
-  if (movable) {
-    bool any = false;
-    for (uint32_t fi : fl)
-      for (uint32_t v : in.triangles[fi]) any = any || may_move(v);
-    if (!any) return pass_through(in, fl, seed);
-  }
+  if (movable && std::none_of(fl.begin(), fl.end(), [&](uint32_t fi) {
+        const Tri& t = in.triangles[fi];
+        return may_move(t[0]) || may_move(t[1]) || may_move(t[2]);
+      }))
+    return pass_through(in, fl, seed);
   BlockOut o;
   Mesh m;
   OpenMesh::VPropHandleT<int64_t> gid;
@@ -672,8 +678,7 @@ BlockOut simplify_block(const TriangleSoup& in, const std::vector<uint32_t>& fl,
   // order, the halfedge mesh (and so every tie of the greedy order) follows the geometry.
   auto corner_key = [&](uint32_t v) {
     const Vec3& q = in.positions[v];
-    return std::array<int64_t, 3>{int64_t(std::floor(q.x / quantum)), int64_t(std::floor(q.y / quantum)),
-                                  int64_t(std::floor(q.z / quantum))};
+    return quantised(q.x, q.y, q.z, quantum);
   };
   bool ok = true;
   for (uint32_t fi : fl) {
@@ -779,7 +784,7 @@ TriangleSoup block_pass(const TriangleSoup& in, std::vector<Points>& seed, doubl
                         const std::vector<char>* movable, const SimplifyParams& params, double tol, int threads,
                         std::vector<int64_t>& kept_of, std::vector<char>& on_border, std::size_t& blocks,
                         std::size_t& creases) {
-  const double quantum = tol / 32.0;
+  const double quantum = tol / kQuantaPerBound;
   tbb::task_arena arena(threads);
   BlockGrid grid;
   arena.execute([&] { grid = cut_into_blocks(in, size, offset, quantum); });

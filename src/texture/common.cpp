@@ -169,10 +169,11 @@ std::vector<Image> load_textures(const TriangleSoup& soup) {
   // Only the materials some face uses are decoded: a crop (a site tile) keeps the material list
   // of the whole input, and decoding every texture of a site would make each tile pay for all.
   std::vector<char> used(soup.materials.size(), soup.has_materials() ? 0 : 1);
-  for (std::size_t f = 0; f < soup.num_faces() && soup.has_materials(); ++f) {
-    const int32_t m = soup.material_of(f);
-    if (m >= 0 && std::size_t(m) < used.size()) used[std::size_t(m)] = 1;
-  }
+  if (soup.has_materials())
+    for (std::size_t f = 0; f < soup.num_faces(); ++f) {
+      const int32_t m = soup.material_of(f);
+      if (m >= 0 && std::size_t(m) < used.size()) used[std::size_t(m)] = 1;
+    }
   // All textures together must fit half the memory budget; checked from the headers before any
   // is decoded. The error names the texture that crosses the limit.
   double total = 0;

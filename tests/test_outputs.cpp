@@ -416,6 +416,18 @@ TEST(ReportHtml, OneCardPerBuildingWithPicturesAndEscapedText) {
   EXPECT_EQ(count("://"), 0u);  // nothing from the network
 }
 
+TEST(ReportHtml, SummaryCountsEveryStatusUnderItsOwnName) {
+  nlohmann::json report = {{"buildings",
+                            {{{"id", 0}, {"status", "ok"}},
+                             {{"id", 1}, {"status", "partial"}},
+                             {{"id", 2}, {"status", "partial"}},
+                             {{"id", 3}, {"status", "fallback"}},
+                             {{"id", 4}, {"status", "failed"}}}}};
+  const std::string html = report_html(report, {});
+  EXPECT_NE(html.find("5 buildings: 1 ok, 2 partial, 1 fallback, 1 failed."), std::string::npos);
+  EXPECT_NE(html.find("<span class=\"badge partial\">partial</span>"), std::string::npos);
+}
+
 TEST(Outputs, ParseFormats) {
   const OutputFormats all = parse_formats("all");
   EXPECT_EQ(formats_string(all), "glb,obj,cityjson,3dtiles,flt,html");

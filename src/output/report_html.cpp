@@ -6,6 +6,7 @@
 #include <owt/report_html.hpp>
 #include <owt/texture.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -83,7 +84,7 @@ th{background:#eef1f5}td.n{text-align:right;font-variant-numeric:tabular-nums}
 .cards{display:flex;flex-wrap:wrap;gap:16px}
 .card{background:#fff;border:1px solid #d8dde3;border-radius:6px;padding:12px;box-shadow:0 1px 2px rgba(0,0,0,.06)}
 .card h3{margin:0 0 6px;font-size:16px}.badge{display:inline-block;padding:1px 8px;border-radius:10px;font-size:12px;color:#fff;margin-left:6px}
-.ok{background:#2a9d8f}.fallback{background:#e9a23b}.failed{background:#c0392b}
+.ok{background:#2a9d8f}.partial{background:#6a8fc9}.fallback{background:#e9a23b}.failed{background:#c0392b}
 .reason{font-size:13px;color:#6b3a00;margin:4px 0}
 .views{display:grid;grid-template-columns:auto auto;gap:6px;margin-top:8px}
 .views figure{margin:0}.views img{display:block;border:1px solid #d8dde3}
@@ -146,20 +147,25 @@ std::string report_html(const json& report, const std::vector<BuildingPictures>&
   h << " · total " << num(field(report, "total_seconds"), "%.1f") << " s · peak memory "
     << num(field(report, "peak_memory_mb"), "%.0f") << " MiB</p></header>\n<main>\n";
 
-  // Summary of the buildings.
-  std::size_t ok = 0, fb = 0, failed = 0;
+  // Summary of the buildings: every status by name, in a fixed order (ok, partial, fallback,
+  // failed), then any other status the report carries, so no model is counted under another's name.
+  std::vector<std::pair<std::string, std::size_t>> by_status = {{"ok", 0}, {"partial", 0}, {"fallback", 0}, {"failed", 0}};
   if (buildings.is_array())
     for (const json& b : buildings) {
       const std::string s = text_of(field(b, "status"));
-      (s == "ok" ? ok : s == "fallback" ? fb : failed)++;
+      auto it = std::find_if(by_status.begin(), by_status.end(), [&](const auto& e) { return e.first == s; });
+      if (it == by_status.end()) by_status.emplace_back(s.empty() ? "unknown" : s, 1);
+      else ++it->second;
     }
-  h << "<section id=\"summary\"><h2>Buildings</h2><p>" << (buildings.is_array() ? buildings.size() : 0) << (buildings.is_array() && buildings.size() == 1 ? " building: " : " buildings: ")
-    << ok << " ok, " << fb << " fallback, " << failed << " failed.</p>\n<div class=\"cards\">\n";
+  h << "<section id=\"summary\"><h2>Buildings</h2><p>" << (buildings.is_array() ? buildings.size() : 0) << (buildings.is_array() && buildings.size() == 1 ? " building: " : " buildings: ");
+  for (std::size_t i = 0; i < by_status.size(); ++i)
+    h << (i ? ", " : "") << by_status[i].second << " " << esc(by_status[i].first);
+  h << ".</p>\n<div class=\"cards\">\n";
   if (buildings.is_array())
     for (const json& b : buildings) {
       const int id = field(b, "id").is_number_integer() ? field(b, "id").get<int>() : -1;
       const std::string status = text_of(field(b, "status"));
-      const std::string cls = status == "ok" || status == "fallback" ? status : "failed";
+      const std::string cls = status == "ok" || status == "partial" || status == "fallback" ? status : "failed";
       h << "<div class=\"card building\" data-id=\"" << id << "\" data-status=\"" << esc(status) << "\"><h3>Building "
         << id << "<span class=\"badge " << cls << "\">" << esc(status) << "</span></h3>\n";
       const std::string reason = text_of(field(b, "reason"));

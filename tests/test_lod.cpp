@@ -12,6 +12,7 @@
 #include <owt/remesh.hpp>
 #include <owt/segment.hpp>
 #include <owt/simplify.hpp>
+#include <owt/source.hpp>
 #include <owt/synth.hpp>
 #include <owt/texture.hpp>
 
@@ -425,6 +426,32 @@ TEST(Lod, BadInputIsRejected) {
   Scene g;
   g.ground(0, 0, 10, 10, {});
   EXPECT_TRUE(owt::build_models(g.soup, g.seg, {}).empty());
+}
+
+TEST(Lod, AModelLongerThanAnAtlasPageIsTexturedAtTheRunTexel) {
+  // A 120 m long prism at 5 cm texels on 1024-texel pages: its wall triangles are 2.3 pages long.
+  Scene s;
+  s.ground(-10, -10, 140, 30, {{0, 0, 120, 10}});
+  s.box(0, 0, 120, 10, 6, 0);
+  std::vector<owt::Vec3> pts;
+  for (double x : {0.0, 120.0})
+    for (double y : {0.0, 10.0}) pts.push_back({x, y, 0});
+  const owt::BuildingModel m = owt::footprint_prism(pts, 0, 6);
+  ASSERT_FALSE(m.solid.triangles.empty());
+  owt::TextureParams tp;
+  tp.texel_size = 0.05;
+  tp.page_size = 1024;
+  const owt::Source source(s.soup);
+  const owt::TexturedMesh tm = owt::texture_model(m, source, tp);
+  for (const auto& page : tm.pages) {
+    EXPECT_LE(page.width, tp.page_size);
+    EXPECT_LE(page.height, tp.page_size);
+  }
+  // Same closed surface, in more triangles: area and closedness kept.
+  EXPECT_GT(tm.soup.num_faces(), m.solid.num_faces());
+  EXPECT_NEAR(tm.soup.area(), m.solid.area(), 1e-6 * m.solid.area());
+  EXPECT_EQ(owt::check_manifold(tm.soup).boundary_edges, 0u);
+  EXPECT_GT(tm.bake.coverage(), 0.5);
 }
 
 TEST(Lod, EachBadParameterIsNamedInTheError) {

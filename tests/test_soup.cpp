@@ -1,9 +1,13 @@
 // Core helpers on plain types: per-group soup parts, face adjacency, union-find.
 #include <owt/adjacency.hpp>
+#include <owt/error.hpp>
+#include <owt/mesh.hpp>
 #include <owt/soup.hpp>
 #include <owt/union_find.hpp>
 
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 TEST(Soup, SplitByFaceGroupKeepsOnlyEachGroupsVertices) {
   owt::TriangleSoup s;
@@ -27,6 +31,71 @@ TEST(Soup, SplitByFaceGroupKeepsOnlyEachGroupsVertices) {
     EXPECT_EQ(parts[1].corner(1, k).x, s.corner(2, k).x);
   }
   EXPECT_NEAR(parts[0].area() + parts[1].area(), 1.5, 1e-12);
+}
+
+namespace {
+// A closed indexed box, outward counter-clockwise faces.
+owt::TriangleSoup closed_box(const owt::Vec3& lo, const owt::Vec3& hi) {
+  owt::TriangleSoup s;
+  for (int k = 0; k < 8; ++k) s.positions.push_back({k & 1 ? hi.x : lo.x, k & 2 ? hi.y : lo.y, k & 4 ? hi.z : lo.z});
+  const uint32_t q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : q) {
+    s.triangles.push_back({f[0], f[1], f[2]});
+    s.triangles.push_back({f[0], f[2], f[3]});
+  }
+  return s;
+}
+double signed_volume(const owt::TriangleSoup& s) {
+  double v = 0;
+  for (const owt::Tri& t : s.triangles) v += owt::dot(s.positions[t[0]], owt::cross(s.positions[t[1]], s.positions[t[2]])) / 6;
+  return v;
+}
+}  // namespace
+
+TEST(Soup, BisectingLongEdgesKeepsAClosedMeshClosedAndItsShape) {
+  owt::TriangleSoup s = closed_box({0, 0, 0}, {100, 3, 7});
+  s.face_material.assign(s.num_faces(), 4);
+  const std::size_t splits = owt::bisect_long_edges(s, 5.0);
+  EXPECT_GT(splits, 20u);
+  double longest = 0, smallest_angle = 180;
+  for (const owt::Tri& t : s.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const owt::Vec3 a = s.positions[t[k]], b = s.positions[t[(k + 1) % 3]], c = s.positions[t[(k + 2) % 3]];
+      longest = std::max(longest, owt::norm(b - a));
+      smallest_angle = std::min(smallest_angle, std::acos(owt::dot(owt::normalized(b - a), owt::normalized(c - a))) * 180 / M_PI);
+    }
+  EXPECT_LE(longest, 5.0);
+  // Longest-edge bisection: at least half the smallest input angle (atan(3/100) = 1.7 degrees).
+  EXPECT_GE(smallest_angle, 0.5 * std::atan(3.0 / 100) * 180 / M_PI);
+  const owt::ManifoldCheck mc = owt::check_manifold(s);
+  EXPECT_TRUE(mc.manifold());
+  EXPECT_EQ(mc.boundary_edges, 0u);
+  EXPECT_EQ(mc.components, 1u);
+  EXPECT_NEAR(s.area(), 2 * (100 * 3 + 100 * 7 + 3 * 7), 1e-9);
+  EXPECT_NEAR(signed_volume(s), 100 * 3 * 7, 1e-9);
+  ASSERT_EQ(s.face_material.size(), s.num_faces());
+  for (int32_t m : s.face_material) EXPECT_EQ(m, 4);
+  // Nothing to do below the bound; a bad bound is an error.
+  owt::TriangleSoup small = closed_box({0, 0, 0}, {1, 1, 1});
+  EXPECT_EQ(owt::bisect_long_edges(small, 2.0), 0u);
+  EXPECT_EQ(small.num_faces(), 12u);
+  EXPECT_THROW(owt::bisect_long_edges(small, 0.0), owt::UsageError);
+  EXPECT_THROW(owt::bisect_long_edges(s, 1e-3, 100000), owt::UsageError);
+}
+
+TEST(Soup, BisectingInterpolatesCornerUvs) {
+  owt::TriangleSoup s;
+  s.positions = {{0, 0, 0}, {10, 0, 0}, {0, 1, 0}};
+  s.triangles = {{0, 1, 2}};
+  s.corner_uvs = {{0, 0}, {1, 0}, {0, 1}};
+  ASSERT_GT(owt::bisect_long_edges(s, 4.0), 0u);
+  ASSERT_EQ(s.corner_uvs.size(), 3 * s.num_faces());
+  // UVs are the affine map (u, v) = (x / 10, y) at every corner.
+  for (std::size_t f = 0; f < s.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(s.corner_uvs[3 * f + k].u, s.corner(f, k).x / 10, 1e-6);
+      EXPECT_NEAR(s.corner_uvs[3 * f + k].v, s.corner(f, k).y, 1e-6);
+    }
 }
 
 TEST(Adjacency, ManifoldNonManifoldAndWeldedEdges) {

@@ -66,4 +66,12 @@ std::vector<TriangleSoup> split_by_face_group(const TriangleSoup& soup, const st
 /// Removes vertices no face references and renumbers the faces.
 void compact_vertices(TriangleSoup& soup);
 
+/// Splits every edge longer than `max_edge` at its midpoint, longest first, in all the faces that
+/// share it (edges are shared through vertex indices), until no edge is longer: longest-edge
+/// bisection, so a closed indexed mesh stays closed (no T-junctions), orientation is kept and
+/// angles stay bounded below by half the smallest input angle. Face materials are copied to both
+/// halves, corner UVs interpolated. Returns the number of edges split. Throws UsageError when
+/// `max_edge` is not > 0 or when the result would exceed `max_faces` faces.
+std::size_t bisect_long_edges(TriangleSoup& soup, double max_edge, std::size_t max_faces = 1u << 24);
+
 }  // namespace owt

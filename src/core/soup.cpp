@@ -1,9 +1,13 @@
 // TriangleSoup helpers: bounding box, area, concatenation, XY crop, vertex compaction.
+#include <owt/error.hpp>
 #include <owt/soup.hpp>
 
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
+#include <queue>
+#include <unordered_map>
 
 namespace owt {
 
@@ -140,6 +144,73 @@ std::size_t crop_xy(TriangleSoup& soup, double xmin, double ymin, double xmax, d
   if (soup.has_uvs()) soup.corner_uvs.resize(3 * out);
   compact_vertices(soup);
   return n - out;
+}
+
+std::size_t bisect_long_edges(TriangleSoup& soup, double max_edge, std::size_t max_faces) {
+  if (!(max_edge > 0) || !std::isfinite(max_edge)) throw UsageError("bisect_long_edges: max edge must be > 0");
+  const bool uvs = soup.has_uvs(), mats = soup.has_materials();
+  auto key = [](uint32_t a, uint32_t b) { return a < b ? (uint64_t(a) << 32) | b : (uint64_t(b) << 32) | a; };
+  std::unordered_map<uint64_t, std::vector<uint32_t>> faces_of;  // undirected edge -> faces using it
+  struct Long {
+    double length;
+    uint64_t edge;
+    bool operator<(const Long& o) const { return length != o.length ? length < o.length : edge > o.edge; }
+  };
+  std::priority_queue<Long> longest;
+  auto add = [&](uint32_t a, uint32_t b, uint32_t f) {
+    auto& list = faces_of[key(a, b)];
+    if (list.empty()) {
+      const double l = norm(soup.positions[b] - soup.positions[a]);
+      if (l > max_edge) longest.push({l, key(a, b)});
+    }
+    list.push_back(f);
+  };
+  for (uint32_t f = 0; f < soup.triangles.size(); ++f)
+    for (int k = 0; k < 3; ++k) add(soup.triangles[f][k], soup.triangles[f][(k + 1) % 3], f);
+  std::size_t splits = 0;
+  while (!longest.empty()) {
+    const Long top = longest.top();
+    longest.pop();
+    auto it = faces_of.find(top.edge);
+    if (it == faces_of.end()) continue;  // already split
+    const std::vector<uint32_t> incident = std::move(it->second);
+    faces_of.erase(it);
+    const uint32_t a0 = uint32_t(top.edge >> 32), b0 = uint32_t(top.edge & 0xffffffffu);
+    const uint32_t m = uint32_t(soup.positions.size());
+    soup.positions.push_back(0.5 * (soup.positions[a0] + soup.positions[b0]));
+    ++splits;
+    for (uint32_t f : incident) {
+      if (soup.triangles.size() >= max_faces)
+        throw UsageError("bisect_long_edges: more than " + std::to_string(max_faces) + " faces");
+      const Tri t = soup.triangles[f];
+      int k = 0;  // the corner where the split edge starts, in the face's own orientation
+      while (k < 3 && !(key(t[k], t[(k + 1) % 3]) == top.edge)) ++k;
+      if (k == 3) continue;
+      const uint32_t a = t[k], b = t[(k + 1) % 3], c = t[(k + 2) % 3];
+      const uint32_t g = uint32_t(soup.triangles.size());
+      Tri tf = t, tg = t;
+      tf[(k + 1) % 3] = m;  // (a, m, c)
+      tg[k] = m;            // (m, b, c)
+      soup.triangles[f] = tf;
+      soup.triangles.push_back(tg);
+      if (mats) soup.face_material.push_back(soup.face_material[f]);
+      if (uvs) {
+        const Vec2f ua = soup.corner_uvs[3 * f + k], ub = soup.corner_uvs[3 * f + (k + 1) % 3];
+        const Vec2f um{0.5f * (ua.u + ub.u), 0.5f * (ua.v + ub.v)};
+        for (int j = 0; j < 3; ++j) soup.corner_uvs.push_back(soup.corner_uvs[3 * f + j]);
+        soup.corner_uvs[3 * f + (k + 1) % 3] = um;
+        soup.corner_uvs[3 * std::size_t(g) + k] = um;
+      }
+      // Edge bookkeeping: (b, c) now belongs to g instead of f; (a, m), (m, b), (m, c) are new.
+      auto& bc = faces_of[key(b, c)];
+      std::replace(bc.begin(), bc.end(), f, g);
+      add(a, m, f);
+      add(m, b, g);
+      add(m, c, f);
+      faces_of[key(m, c)].push_back(g);
+    }
+  }
+  return splits;
 }
 
 }  // namespace owt

@@ -8,6 +8,7 @@
 #include <owt/remesh.hpp>
 #include <owt/segment.hpp>
 
+#include "segment/circle_fit.hpp"
 #include "segment/segment_internal.hpp"
 
 #include <gtest/gtest.h>
@@ -468,6 +469,128 @@ TEST(Segment, WallWithoutRoofIsABuildingOnlyAtTheCaptureEdge) {
   owt::SegmentParams bad;
   bad.building_min_roof_area = -1;
   EXPECT_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, bad), owt::UsageError);
+}
+
+/// A storage tank: a vertical cylinder wall (radius r, height h, from 0.1 m under the terrain)
+/// with a flat roof disc sharing its rim, outward faces. Returns its first face.
+std::size_t add_tank(TriangleSoup& s, double cx, double cy, double r, double h) {
+  const std::size_t first = s.triangles.size();
+  const int nu = 96, nv = 24;
+  const double top = terrain_z(cx, cy) + h;
+  const uint32_t o = uint32_t(s.positions.size());
+  for (int j = 0; j <= nv; ++j)
+    for (int i = 0; i < nu; ++i) {
+      const double a = 2 * M_PI * i / nu, x = cx + r * std::cos(a), y = cy + r * std::sin(a);
+      const double z0 = terrain_z(x, y) - 0.1;
+      s.positions.push_back({x, y, z0 + (top - z0) * j / nv});
+    }
+  auto at = [&](int i, int j) { return o + uint32_t(j * nu + (i % nu)); };
+  for (int j = 0; j < nv; ++j)
+    for (int i = 0; i < nu; ++i) {
+      s.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      s.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  const uint32_t c = uint32_t(s.positions.size());
+  s.positions.push_back({cx, cy, top});
+  for (int i = 0; i < nu; ++i) s.triangles.push_back({c, at(i, nv), at(i + 1, nv)});
+  return first;
+}
+
+TEST(Segment, AStorageTankIsNotABuilding) {
+  // The two houses and a tank of radius 9 m and height 12 m (the Maptaphut tanks' size).
+  Scene sc = make_scene(kBuildings, 90, 44, false);
+  const std::size_t tank = add_tank(sc.soup, 74, 22, 9, 12);
+  const std::size_t end = sc.soup.triangles.size();
+  owt::BareEarth be = owt::bare_earth_from_mesh(terrain_only(90, 44, 1.0), 0.5);
+  owt::SegmentParams off;
+  off.tank_max_radius = 0;
+  const owt::Segmentation without = owt::segment_mesh(sc.soup, &be, off);
+  ASSERT_EQ(without.buildings, 3u);  // the tank passes every other instance rule
+  std::size_t tank_faces_in_a_building = 0;
+  for (std::size_t f = tank; f < end; ++f) tank_faces_in_a_building += without.building[f] >= 0;
+  EXPECT_GT(tank_faces_in_a_building, (end - tank) / 2);
+  const owt::Segmentation S = owt::segment_mesh(sc.soup, &be, {});
+  EXPECT_EQ(S.buildings, 2u);
+  EXPECT_EQ(S.tanks, 1u);
+  for (std::size_t f = tank; f < end; ++f) EXPECT_EQ(S.building[f], -1) << f;
+  // The houses are unchanged by the rule.
+  for (std::size_t f = 0; f < tank; ++f) EXPECT_EQ(S.building[f] >= 0, without.building[f] >= 0) << f;
+  owt::SegmentParams bad;
+  bad.tank_min_inliers = 1.5;
+  EXPECT_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, bad), owt::UsageError);
+}
+
+TEST(Segment, AnInstanceThatShowsPlantGreenIsVegetation) {
+  Scene sc = make_scene(kBuildings, 64, 44, false);
+  owt::BareEarth be = owt::bare_earth_from_mesh(terrain_only(64, 44, 1.0), 0.5);
+  const owt::Segmentation without = owt::segment_mesh(sc.soup, &be, {});
+  ASSERT_EQ(without.buildings, 2u);
+  // The source shows green over 40 % of the second house's faces (every other face, by area
+  // about half), nowhere else.
+  std::vector<uint8_t> veg(sc.soup.num_faces(), 0);
+  std::size_t marked = 0;
+  for (std::size_t f = 0; f < veg.size(); ++f)
+    if (sc.bldg[f] == 1 && (f % 5) < 2) veg[f] = 1, ++marked;
+  ASSERT_GT(marked, 0u);
+  const owt::Segmentation S = owt::segment_mesh(sc.soup, &be, {}, nullptr, &veg);
+  EXPECT_EQ(S.buildings, 1u);
+  EXPECT_EQ(S.vegetation, 1u);
+  for (std::size_t f = 0; f < veg.size(); ++f) {
+    if (sc.bldg[f] == 1) EXPECT_EQ(S.building[f], -1) << f;
+    if (sc.bldg[f] == 0) EXPECT_EQ(S.building[f] >= 0, without.building[f] >= 0) << f;
+  }
+  // Under the share (a few green faces: moss, a roof garden's edge) the house stays.
+  std::vector<uint8_t> few(sc.soup.num_faces(), 0);
+  for (std::size_t f = 0; f < few.size(); ++f)
+    if (sc.bldg[f] == 1 && (f % 10) == 0) few[f] = 1;
+  EXPECT_EQ(owt::segment_mesh(sc.soup, &be, {}, nullptr, &few).buildings, 2u);
+  // The rule off, and a mask of the wrong size.
+  owt::SegmentParams off;
+  off.vegetation_max_share = 1;
+  EXPECT_EQ(owt::segment_mesh(sc.soup, &be, off, nullptr, &veg).buildings, 2u);
+  std::vector<uint8_t> short_mask(3, 0);
+  EXPECT_THROW(owt::segment_mesh(sc.soup, &be, {}, nullptr, &short_mask), owt::UsageError);
+}
+
+TEST(CircleFit, CylinderWallsRectanglesAndStraightWalls) {
+  using owt::segment_detail::fit_circle;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.05);
+  // A 140-degree arc of radius 8 with 5 cm noise and a fifth of the weight off the circle.
+  std::vector<std::array<double, 3>> arc;
+  for (int i = 0; i < 400; ++i) {
+    const double a = (-70 + 140.0 * i / 399) * M_PI / 180, r = 8 + noise(rng);
+    arc.push_back({10 + r * std::cos(a), -5 + r * std::sin(a), 1});
+  }
+  for (int i = 0; i < 100; ++i) arc.push_back({10 + 0.03 * i, -5 + 0.02 * i, 1});
+  const auto c = fit_circle(arc, 0.3, 0.03);
+  ASSERT_TRUE(c.ok);
+  EXPECT_NEAR(c.radius, 8, 0.05);
+  EXPECT_NEAR(c.cx, 10, 0.1);
+  EXPECT_NEAR(c.cy, -5, 0.1);
+  EXPECT_LT(c.rms, 0.07);
+  EXPECT_NEAR(c.inlier_share, 0.8, 0.02);
+  EXPECT_GE(c.arc_deg, 140);
+  EXPECT_LE(c.arc_deg, 160);
+  // The walls of a 20 x 10 m rectangle: far from any circle.
+  std::vector<std::array<double, 3>> rect;
+  for (int i = 0; i < 200; ++i) {
+    const double t = i / 199.0;
+    rect.push_back({20 * t, 0, 1});
+    rect.push_back({20 * t, 10, 1});
+    rect.push_back({0, 10 * t, 1});
+    rect.push_back({20, 10 * t, 1});
+  }
+  const auto r = fit_circle(rect, 0.3, 0.03);
+  EXPECT_TRUE(!r.ok || r.inlier_share < 0.6 || r.rms > 0.03 * r.radius);
+  // One straight wall: a huge radius over a short arc.
+  std::vector<std::array<double, 3>> line;
+  for (int i = 0; i < 100; ++i) line.push_back({0.3 * i, 2 + noise(rng), 1});
+  const auto l = fit_circle(line, 0.3, 0.03);
+  EXPECT_TRUE(!l.ok || l.radius > 40 || l.arc_deg < 75);
+  // Degenerate input.
+  EXPECT_FALSE(fit_circle({{0, 0, 1}, {1, 1, 1}}, 0.3, 0.03).ok);
+  EXPECT_FALSE(fit_circle({}, 0.3, 0.03).ok);
 }
 
 TEST(Segment, EmptyMeshAndBadParameters) {

@@ -105,6 +105,12 @@ void add_segment_flags(CLI::App* cmd, SegmentFlags& f) {
   cmd->add_option("--bare-earth", f.bare_earth, "bare-earth mesh (.obj/.ply) or float GeoTIFF DEM (default: estimated)");
   cmd->add_option("--refine", f.refine, "plane boundary refinement: binary | alpha | none")
       ->check(CLI::IsMember({"binary", "alpha", "alpha_expansion", "none"}));
+  cmd->add_option("--tank-max-radius", f.params.tank_max_radius,
+                  "instances whose walls lie on a circle up to this radius (m) are storage tanks, not buildings; 0 = off (default 40)")
+      ->check(number_in(0, 1e4));
+  cmd->add_option("--vegetation-share", f.params.vegetation_max_share,
+                  "instances showing more than this share of plant green in the source photos are vegetation, not buildings; 1 = off (default 0.3)")
+      ->check(number_in(0, 1));
 }
 
 owt::SegmentParams segment_params(const SegmentFlags& f, const CommonFlags& common) {

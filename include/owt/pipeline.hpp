@@ -37,9 +37,10 @@ TriangleSoup remesh_stage(const TriangleSoup& soup, const RemeshParams& params, 
 TriangleSoup simplify_stage(const TriangleSoup& dense, const SimplifyParams& params, RunReport& report);
 
 /// Segmentation as a reported stage ("segment") into surface.segmentation, over the surface's
-/// adjacency; `bare_earth_path` empty = estimated.
+/// adjacency; `bare_earth_path` empty = estimated. With a `source` (the run's input and its
+/// textures) the vegetation rule runs on the source colours (face_vegetation), else it is off.
 void segment_stage(Surface& surface, const std::string& bare_earth_path, const SegmentParams& params,
-                   RunReport& report);
+                   RunReport& report, const Source* source = nullptr);
 
 /// Diagnostics of the raw input as a reported stage ("diagnose"): the `info` counts.
 void diagnose_stage(const Ingested& input, int threads, RunReport& report);

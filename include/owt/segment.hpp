@@ -115,6 +115,27 @@ struct SegmentParams {
   /// of the capture may show only a wall). 0 = off.
   double building_min_roof_area = 4.0;
   double capture_edge_margin = 0.5;  ///< metres, horizontally (as lod's partial_margin)
+  /// Storage tanks are not buildings (docs/segment.md, "Tanks"): an instance whose steep faces
+  /// (|n.z| < 0.5) are at least `tank_min_steep_share` of its area (a building shows the drone
+  /// mostly roof) and lie on a vertical cylinder becomes "other". The cylinder: a robust circle fit
+  /// to their horizontal positions with a radius in [tank_min_radius, tank_max_radius] m, at
+  /// least `tank_min_inliers` of their area within max(0.3 m, 3 % of the radius) of it at an
+  /// RMS of at most `tank_max_residual` × radius, over an arc of at least `tank_min_arc_deg`
+  /// (a tank cut by the capture's edge shows less than half). Straight walls fit a huge radius or
+  /// a short arc, a rectangle's walls leave a residual near a tenth of the radius.
+  /// tank_max_radius 0 = off.
+  double tank_min_steep_share = 0.5;
+  double tank_min_radius = 1.5;
+  double tank_max_radius = 40.0;
+  double tank_min_inliers = 0.6;
+  double tank_max_residual = 0.03;
+  double tank_min_arc_deg = 75.0;
+  /// Tree crowns and overgrown rock are not buildings (docs/segment.md, "Vegetation"): an
+  /// instance is dropped when more than this share of its area shows plant green in the source
+  /// photo texture (the per-face mask of face_vegetation, owt/vegetation.hpp, passed to
+  /// segment_mesh; without a mask the rule is off). 1 = off.
+  double vegetation_max_share = 0.3;
+  double vegetation_ray_distance = 1.0;  ///< m, both ways along the face normal into the source
   BareEarthParams bare_earth;       ///< used when no bare earth is given
   int threads = 0;                  ///< 0 = all cores
 };
@@ -141,6 +162,8 @@ struct Segmentation {
   std::size_t buildings = 0, walls = 0, roofs = 0;
   std::size_t initial_planes = 0, wall_seed_planes = 0;
   std::size_t clutter_segments = 0;  ///< planar segments dropped as curved clutter
+  std::size_t tanks = 0;             ///< instances dropped as storage tanks (SegmentParams::tank_*)
+  std::size_t vegetation = 0;        ///< instances dropped as vegetation (SegmentParams::vegetation_max_share)
   double maxflow = 0;             ///< value of the ground cut
   bool bare_earth_estimated = false;
   BareEarth bare_earth;           ///< the one used
@@ -151,10 +174,13 @@ struct Segmentation {
 
 /// Segments a triangle surface (faces joined across edges shared by exactly two faces, on
 /// vertex indices: `adjacency` as face_adjacency(soup) returns it, or null to build it here).
-/// `bare_earth` may be null (then estimated). Throws UsageError for bad params or an adjacency
-/// of another size.
+/// `bare_earth` may be null (then estimated). `face_vegetation` (1 per face showing plant green
+/// in the source, see owt/vegetation.hpp) may be null: then no instance is dropped as
+/// vegetation. Throws UsageError for bad params or an adjacency or vegetation mask of another
+/// size.
 Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& params = {},
-                          const FaceAdjacency* adjacency = nullptr);
+                          const FaceAdjacency* adjacency = nullptr,
+                          const std::vector<uint8_t>* face_vegetation = nullptr);
 
 /// The face properties of CONTRACT.md: {"label", "segment", "building"}.
 std::vector<FaceIntProperty> segmentation_properties(const Segmentation& s);

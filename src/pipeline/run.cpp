@@ -86,6 +86,8 @@ nlohmann::json run_parameters_json(const RunParams& p) {
             {"building_wall_height", s.building_wall_height},
             {"building_min_roof_area", s.building_min_roof_area},
             {"capture_edge_margin", s.capture_edge_margin},
+            {"tank_max_radius", s.tank_max_radius},
+            {"vegetation_max_share", s.vegetation_max_share},
             {"bare_earth_cell", s.bare_earth.cell}}},
           {"texture",
            {{"texel", t.texel_size},
@@ -141,10 +143,11 @@ RunOutcome run_pipeline(const RunParams& given) {
   // One Surface for every stage after the remesh: its adjacency is built once, segmentation
   // annotates it, texture / plane atlas / low-poly read those annotations.
   Surface surface = make_surface(std::move(remeshed), params.threads);
-  segment_stage(surface, params.bare_earth, params.segment, report);
-  // One Source for every stage that reads the input: textures decoded once, one ray caster.
+  // One Source for every stage that reads the input (the segmentation's vegetation rule, the
+  // textures, the models): textures decoded once, one ray caster.
   const Georef georef = in.georef;
   const Source source(std::move(in.soup), georef, params.threads);
+  segment_stage(surface, params.bare_earth, params.segment, report, &source);
   TexturedMesh textured = texture_stage(surface, source, params.texture, report);
 
   StageTimer write_timer("write");

@@ -7,8 +7,10 @@
 #include <owt/polygon.hpp>
 #include <owt/checks.hpp>
 #include <owt/pipeline.hpp>
+#include <owt/vegetation.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
@@ -61,18 +63,28 @@ TriangleSoup remesh_stage(const TriangleSoup& soup, const RemeshParams& given, R
 }
 
 void segment_stage(Surface& surface, const std::string& bare_earth_path, const SegmentParams& params,
-                   RunReport& report) {
+                   RunReport& report, const Source* source) {
   StageTimer timer("segment");
   std::unique_ptr<BareEarth> given;
   if (!bare_earth_path.empty()) {
     given = std::make_unique<BareEarth>(read_bare_earth(bare_earth_path, params.bare_earth));
     check_bare_earth_overlap(*given, surface.mesh.bbox(), bare_earth_path);
   }
-  surface.segmentation = segment_mesh(surface.mesh, given.get(), params, &surface.adjacency);
+  std::vector<uint8_t> vegetation;
+  double seconds_vegetation = 0;
+  if (source && params.vegetation_max_share < 1) {
+    const auto t0 = std::chrono::steady_clock::now();
+    vegetation = face_vegetation(surface.mesh, *source, params.vegetation_ray_distance, 0.1, params.threads);
+    seconds_vegetation = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  surface.segmentation = segment_mesh(surface.mesh, given.get(), params, &surface.adjacency,
+                                      vegetation.empty() ? nullptr : &vegetation);
   const Segmentation& s = surface.segmentation;
   for (const std::string& w : s.warnings) log_warning(w);
   timer.report().counts = segmentation_counts(s);
   timer.report().counts["bare_earth"] = bare_earth_path.empty() ? std::string("estimated") : bare_earth_path;
+  timer.report().counts["vegetation_rule"] = !vegetation.empty();
+  timer.report().counts["seconds_vegetation"] = seconds_vegetation;
   timer.report().warnings = s.warnings;
   report.stages.push_back(timer.finish());
   log_info("segment: " + std::to_string(s.buildings) + " buildings, " + std::to_string(s.walls) + " walls, " +

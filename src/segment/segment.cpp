@@ -3,6 +3,7 @@
 /// sequential binary cuts), merging/absorbing segments, curved clutter segments (quadric fit),
 /// building instances, segmented.ply.
 #include "core/param_check.hpp"
+#include "segment/circle_fit.hpp"
 #include "segment/segment_internal.hpp"
 
 #include <owt/error.hpp>
@@ -491,6 +492,14 @@ void check_params(const SegmentParams& p) {
   need(p.threads >= 0, "threads", ">= 0", p.threads);
   need(p.building_min_roof_area >= 0, "building_min_roof_area", ">= 0", p.building_min_roof_area);
   need(p.capture_edge_margin >= 0, "capture_edge_margin", ">= 0", p.capture_edge_margin);
+  need(p.vegetation_max_share >= 0 && p.vegetation_max_share <= 1, "vegetation_max_share", "in [0, 1]", p.vegetation_max_share);
+  need(p.vegetation_ray_distance > 0, "vegetation_ray_distance", "> 0", p.vegetation_ray_distance);
+  need(p.tank_max_radius >= 0, "tank_max_radius", ">= 0", p.tank_max_radius);
+  need(p.tank_min_radius >= 0, "tank_min_radius", ">= 0", p.tank_min_radius);
+  need(p.tank_min_inliers >= 0 && p.tank_min_inliers <= 1, "tank_min_inliers", "in [0, 1]", p.tank_min_inliers);
+  need(p.tank_min_steep_share >= 0 && p.tank_min_steep_share <= 1, "tank_min_steep_share", "in [0, 1]", p.tank_min_steep_share);
+  need(p.tank_max_residual >= 0, "tank_max_residual", ">= 0", p.tank_max_residual);
+  need(p.tank_min_arc_deg >= 0 && p.tank_min_arc_deg <= 360, "tank_min_arc_deg", "in [0, 360]", p.tank_min_arc_deg);
 }
 
 }  // namespace
@@ -723,13 +732,14 @@ void bridge_pieces(const DualGraph& g, const std::vector<uint8_t>& nonground, co
 /// unsegments the faces of rejected groups and returns the number of instances.
 int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEarth& bare_earth,
                        const std::vector<Region>& regions, const std::vector<uint8_t>& at_edge,
-                       const std::vector<uint8_t>& nonground, std::vector<int32_t>& seg, std::vector<int32_t>& bld) {
+                       const std::vector<uint8_t>& nonground, const std::vector<uint8_t>* vegetation,
+                       std::vector<int32_t>& seg, std::vector<int32_t>& bld, std::size_t* tanks, std::size_t* green) {
   std::vector<int32_t> piece;
   const int32_t np = segmented_pieces(g, seg, piece);
   UnionFind groups(static_cast<std::size_t>(np));
   bridge_pieces(g, nonground, piece, P.building_gap, groups);
   struct Evidence {
-    double area = 0, top = -INFINITY;
+    double area = 0, top = -INFINITY, green = 0;
     bool wall = false, roof = false;
   };
   std::vector<Evidence> ev(static_cast<std::size_t>(np));
@@ -738,10 +748,43 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
     if (piece[f] < 0) continue;
     Evidence& e = ev[std::size_t(groups.find(piece[f]))];
     e.area += g.area[f];
+    if (vegetation && (*vegetation)[f]) e.green += g.area[f];
     const Region& r = regions[seg[f]];
     if (std::fabs(r.n.z) < P.wall_max_nz && r.zmax - r.zmin >= P.building_wall_height) e.wall = true;
     if ((std::fabs(r.n.z) >= P.wall_max_nz && r.a >= P.building_min_roof_area) || at_edge[f]) e.roof = true;
     e.top = std::max(e.top, double(g.zhi[f]) - bare_earth.height(g.cen[f].x, g.cen[f].y));
+  }
+  // Vegetation: a group that shows mostly plant green in the source photos.
+  std::vector<uint8_t> plant(static_cast<std::size_t>(np), 0);
+  if (vegetation && P.vegetation_max_share < 1)
+    for (std::size_t r = 0; r < ev.size(); ++r) {
+      const Evidence& e = ev[r];
+      const bool passes = e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof;
+      plant[r] = passes && e.green > P.vegetation_max_share * e.area;
+      if (plant[r] && green) ++*green;
+    }
+  // Storage tanks: the steep faces of a group that passes the other rules lie on a cylinder.
+  std::vector<uint8_t> tank(static_cast<std::size_t>(np), 0);
+  if (P.tank_max_radius > 0) {
+    std::vector<std::vector<std::array<double, 3>>> steep(static_cast<std::size_t>(np));
+    for (std::size_t f = 0; f < g.n; ++f) {
+      if (piece[f] < 0 || !(g.area[f] > 0) || std::fabs(g.nrm[f].z) >= 0.5) continue;
+      const std::size_t root = std::size_t(groups.find(piece[f]));
+      const Evidence& e = ev[root];
+      if (e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof && !plant[root])
+        steep[root].push_back({g.cen[f].x, g.cen[f].y, g.area[f]});
+    }
+    for (std::size_t r = 0; r < steep.size(); ++r) {
+      if (steep[r].size() < 3) continue;
+      double steep_area = 0;
+      for (const auto& q : steep[r]) steep_area += q[2];
+      if (steep_area < P.tank_min_steep_share * ev[r].area) continue;
+      const segment_detail::CircleFit c = segment_detail::fit_circle(steep[r], 0.3, 0.03);
+      tank[r] = c.ok && c.radius >= P.tank_min_radius && c.radius <= P.tank_max_radius &&
+                c.inlier_share >= P.tank_min_inliers && c.rms <= P.tank_max_residual * c.radius &&
+                c.arc_deg >= P.tank_min_arc_deg;
+      if (tank[r] && tanks) ++*tanks;
+    }
   }
   // Instance ids in order of each group's first face.
   std::vector<int32_t> id(static_cast<std::size_t>(np), -2);
@@ -753,7 +796,8 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
     int32_t& gid = id[std::size_t(root)];
     if (gid == -2) {
       const Evidence& e = ev[std::size_t(root)];
-      const bool ok = e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof;
+      const bool ok = e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof && !tank[std::size_t(root)] &&
+                      !plant[std::size_t(root)];
       gid = ok ? next++ : -1;
     }
     bld[f] = gid;
@@ -797,7 +841,7 @@ void log_timings(const Segmentation& S, std::size_t n) {
 }
 
 Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P,
-                              const FaceAdjacency* given_adjacency) {
+                              const FaceAdjacency* given_adjacency, const std::vector<uint8_t>* vegetation) {
   const auto t_start = Clock::now();
   Segmentation S;
   const std::size_t n = soup.num_faces();
@@ -855,7 +899,7 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
                                            ? faces_near_outer_boundary(soup, P.capture_edge_margin)
                                            : std::vector<uint8_t>(n, 0);
   t0 = Clock::now();
-  find_instances(g, P, S.bare_earth, regions, at_edge, nonground, seg, bld);
+  find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld, &S.tanks, &S.vegetation);
   rebuild_regions(g, seg, regions);
   S.seconds_instances = since(t0);
 
@@ -867,7 +911,7 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   }
   S.seconds_refine = since(t0);
   t0 = Clock::now();
-  S.buildings = std::size_t(find_instances(g, P, S.bare_earth, regions, at_edge, nonground, seg, bld));
+  S.buildings = std::size_t(find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld, &S.tanks, &S.vegetation));
   rebuild_regions(g, seg, regions);
   S.seconds_instances += since(t0);
 
@@ -880,16 +924,19 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
 }  // namespace
 
 Segmentation segment_mesh(const TriangleSoup& soup, const BareEarth* bare_earth, const SegmentParams& P,
-                          const FaceAdjacency* adjacency) {
+                          const FaceAdjacency* adjacency, const std::vector<uint8_t>* vegetation) {
   check_params(P);
   if (adjacency && adjacency->size() != soup.num_faces())
     throw UsageError("segment: the adjacency has " + std::to_string(adjacency->size()) + " faces, the mesh " +
+                     std::to_string(soup.num_faces()));
+  if (vegetation && vegetation->size() != soup.num_faces())
+    throw UsageError("segment: the vegetation mask has " + std::to_string(vegetation->size()) + " faces, the mesh " +
                      std::to_string(soup.num_faces()));
   // Every parallel step writes disjoint data or sums in fixed chunks: the result does not
   // depend on the thread count.
   tbb::task_arena arena(P.threads > 0 ? P.threads : tbb::task_arena::automatic);
   Segmentation S;
-  arena.execute([&] { S = segment_in_arena(soup, bare_earth, P, adjacency); });
+  arena.execute([&] { S = segment_in_arena(soup, bare_earth, P, adjacency, vegetation); });
   return S;
 }
 
@@ -916,6 +963,8 @@ nlohmann::json segmentation_counts(const Segmentation& s) {
           {"initial_planes", s.initial_planes},
           {"wall_seed_planes", s.wall_seed_planes},
           {"clutter_segments", s.clutter_segments},
+          {"tanks", s.tanks},
+          {"vegetation", s.vegetation},
           {"maxflow", s.maxflow},
           {"bare_earth_estimated", s.bare_earth_estimated},
           {"seconds_bare_earth", s.seconds_bare_earth},

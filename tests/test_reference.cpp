@@ -178,6 +178,34 @@ TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
   EXPECT_TRUE(seen_f);
 }
 
+// The tree crowns at the west edge of the Chongqing capture (around (-3, 88) and (0, 94) in its
+// local frame): their sides and sloped tops pass every geometric instance rule, and the run
+// made a building of them (a prism) until the vegetation rule, which reads the photo colour
+// under the faces: measured 42-96 % plant green there, against 0-4 % on the capture's buildings.
+TEST(Reference, ChongqingTreeCrownsAreVegetationNotBuildings) {
+  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-chongqing-3dtiles/Scene";
+  if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  owt_test::TempDir dir;
+  auto crop = [&](double share, const std::string& name) {
+    owt::RunParams p;
+    p.input = scene;
+    p.output_dir = (dir.path / name).string();
+    p.ingest.aoi = std::array<double, 4>{-12, 75, 15, 105};
+    p.remesh.voxel_size = 0.1;
+    p.segment.vegetation_max_share = share;
+    p.threads = 2;
+    return owt::run_pipeline(p);
+  };
+  const owt::RunOutcome without = crop(1.0, "without");
+  EXPECT_GE(without.buildings, 1u);
+  const owt::RunOutcome with = crop(owt::SegmentParams{}.vegetation_max_share, "with");
+  EXPECT_EQ(with.buildings, 0u);
+  bool counted = false;
+  for (const auto& st : with.report.stages)
+    if (st.name == "segment") counted = st.counts.value("vegetation", 0) == int(without.buildings);
+  EXPECT_TRUE(counted);
+}
+
 // The white halls of the Maptaphut north-west block (3MX), remeshed at 0.1 m and simplified as
 // `run` does, against the hand-made reference (data/real/maptaphut/reference.geojson). On the
 // simplified surface the halls' roofs and walls are separate segmented pieces: the underside of

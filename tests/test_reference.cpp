@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -176,6 +177,36 @@ TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
     EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.15);
   }
   EXPECT_TRUE(seen_f);
+}
+
+// The Maptaphut north-west block through the library run at a 0.1 m voxel, against the
+// hand-made reference: the blue hall (a curved vault with annexes) and the two adjoining white
+// halls (one instance) get roof-driven models. Both failed to a prism while two partition
+// vertices at one place gave two corners there (a roof polygon with a zero-length edge that did
+// not triangulate; a wall edge used by three polygons): corners are now welded by position.
+TEST(Reference, MaptaphutBlockHallsGetRoofDrivenModels) {
+  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-maptaphut-3mx/Scene/Production_1.3mx";
+  const std::string reference = std::string(OWT_DATA_DIR) + "/real/maptaphut/reference.geojson";
+  if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  owt_test::TempDir dir;
+  owt::RunParams p;
+  p.input = scene;
+  p.output_dir = (dir.path / "out").string();
+  p.ingest.aoi = std::array<double, 4>{-168, 205, -100, 278};
+  p.remesh.voxel_size = 0.1;
+  p.threads = 2;
+  owt::run_pipeline(p);
+  const nlohmann::json j = owt::evaluate_against_reference(p.output_dir, reference);
+  std::map<std::string, nlohmann::json> by_id;
+  for (const auto& b : j["buildings"]) by_id[b["id"].get<std::string>()] = b;
+  for (const char* id : {"blue-hall", "white-hall-north", "white-hall-south"}) {
+    ASSERT_TRUE(by_id.count(id)) << id;
+    const nlohmann::json& b = by_id[id];
+    EXPECT_NE(b["match"], "missed") << b.dump();
+    EXPECT_EQ(b.value("status", std::string()), "ok") << b.dump();
+    ASSERT_TRUE(b.contains("source_to_model")) << b.dump();
+    EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.5) << b.dump();
+  }
 }
 
 // The tree crowns at the west edge of the Chongqing capture (around (-3, 88) and (0, 94) in its

@@ -628,9 +628,18 @@ std::string model_polygons(const Partition& part, const RoofRings& rr, const std
       if (std::abs(zs[i] - z) < std::abs(zs[best] - z)) best = int(i);
     return best;
   };
+  // Partition vertices at the same place (a plane crossing split at an existing vertex, two
+  // arrangement vertices that round together) give one corner: keyed by position to 10 µm.
+  std::map<std::array<long long, 3>, int> corner_at;
   const auto corner = [&](int v, int lv) {
     auto [it, ins] = corner_id.emplace(std::make_pair(v, lv), int(corners.size()));
-    if (ins) corners.push_back({part.vertices[v].x, part.vertices[v].y, column[v][std::size_t(lv)]});
+    if (ins) {
+      const Vec3 p{part.vertices[v].x, part.vertices[v].y, column[v][std::size_t(lv)]};
+      const std::array<long long, 3> key{std::llround(p.x * 1e5), std::llround(p.y * 1e5), std::llround(p.z * 1e5)};
+      auto [at, fresh] = corner_at.emplace(key, int(corners.size()));
+      if (fresh) corners.push_back(p);
+      it->second = at->second;
+    }
     return it->second;
   };
   auto& polys = mp.polys;
@@ -687,6 +696,27 @@ std::string model_polygons(const Partition& part, const RoofRings& rr, const std
       }
     }
   }
+  // Welded corners can repeat next to each other in a polygon: drop the repeats, and polygons
+  // left with fewer than three corners (a wall of zero width).
+  std::vector<std::vector<int>> kept_polys;
+  std::vector<SurfaceType> kept_types;
+  std::vector<Line2> kept_lines;
+  for (std::size_t i = 0; i < polys.size(); ++i) {
+    std::vector<int> q;
+    for (int c : polys[i])
+      if (q.empty() || q.back() != c) q.push_back(c);
+    while (q.size() > 1 && q.front() == q.back()) q.pop_back();
+    if (q.size() < 3) continue;
+    kept_polys.push_back(std::move(q));
+    kept_types.push_back(types[i]);
+    if (i < wall_line.size()) {
+      kept_lines.resize(kept_polys.size(), Line2{0, 0, NAN});
+      kept_lines.back() = wall_line[i];
+    }
+  }
+  polys.swap(kept_polys);
+  types.swap(kept_types);
+  wall_line.swap(kept_lines);
   return {};
 }
 

@@ -393,3 +393,55 @@ TEST(RoofDriven, WallsMostlyMissing) {
   ASSERT_NO_FATAL_FAILURE(expect_roof_driven_model(soup, r, m, owt::ModelStatus::ok, 12 * 9 * 6, 0.05, false));
   EXPECT_EQ(m.polygons.size(), 6u);
 }
+
+TEST(RoofDriven, PlanesSteeperThanAnyRoofAreNotRoofPlanes) {
+  // A flat-roofed block (12 x 9 x 6 m) with a battered wall against its east side: a 68-degree
+  // slope (|n.z| 0.37, a "roof" for the segmentation) from the roof edge down to 2 m, 1.6 m
+  // further east, then a vertical drop. As a roof plane such a slope runs far outside the
+  // building's height range across the footprint (Chongqing's retaining walls made prisms that
+  // way); it is no roof plane, and the block keeps a flat roof.
+  const std::vector<Block> bs{{0.1, 0.1, 12.1, 9.1, 6}};
+  const auto h = [&](double x, double y) {
+    double z = blocks(bs, x, y);
+    if (y >= 0.1 && y <= 9.1 && x > 12.1 && x <= 13.7) z = std::max(z, 6 - 2.5 * (x - 12.1));
+    return z;
+  };
+  const auto soup = height_field(-8, -8, 22, 17, kStep, h);
+  const owt::BareEarth be = flat_earth(-8, -8, 22, 17);
+  owt::SegmentParams sp;
+  sp.threads = 2;
+  const owt::Segmentation seg = owt::segment_mesh(soup, &be, sp);
+  bool steep_roof_segment = false;
+  for (const owt::Plane& pl : seg.planes)
+    if (pl.type == owt::PlaneType::roof && std::abs(pl.n.z) < std::cos(60 * M_PI / 180)) steep_roof_segment = true;
+  ASSERT_TRUE(steep_roof_segment) << "the scene must give the segmentation a steep roof segment";
+  const auto steepest_roof_deg = [](const owt::BuildingModel& m) {
+    double worst = 0;
+    for (std::size_t p = 0; p < m.polygons.size(); ++p) {
+      if (m.polygon_types[p] != owt::SurfaceType::roof) continue;
+      owt::Vec3 n{0, 0, 0};
+      const auto& q = m.polygons[p];
+      for (std::size_t i = 0; i < q.size(); ++i) n += owt::cross(q[i], q[(i + 1) % q.size()]);
+      worst = std::max(worst, std::acos(std::min(1.0, std::abs(owt::normalized(n).z))) * 180 / M_PI);
+    }
+    return worst;
+  };
+  owt::LodParams lp;
+  lp.stitch = false;
+  const auto models = owt::build_models(soup, seg, lp);
+  ASSERT_FALSE(models.empty());
+  const auto& m = *std::max_element(models.begin(), models.end(), [](const auto& a, const auto& b) { return a.volume < b.volume; });
+  ASSERT_EQ(m.status, owt::ModelStatus::ok) << m.reason;
+  EXPECT_EQ(m.method, owt::ModelMethod::roof_driven);
+  expect_valid(m);
+  EXPECT_LE(steepest_roof_deg(m), lp.roof_max_slope_deg);
+  // The block is all there (the slope's footprint may add to it, never take from it).
+  EXPECT_GE(m.volume, 0.95 * 12 * 9 * 6);
+  // With the limit lifted, the slope is a roof plane of the model again.
+  lp.roof_max_slope_deg = 85;
+  bool steep_used = false;
+  for (const auto& mm : owt::build_models(soup, seg, lp)) {
+    if (mm.method == owt::ModelMethod::roof_driven && steepest_roof_deg(mm) > 60) steep_used = true;
+  }
+  EXPECT_TRUE(steep_used);
+}

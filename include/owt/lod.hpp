@@ -71,6 +71,10 @@ struct LodParams {
   double parallel_angle_deg = 8;      ///< consecutive outline edges closer than this in direction are parallel (merged or jogged)
   double min_edge_length = 1.0;       ///< outline edges and jogs shorter than this (m) are dropped
   double roof_min_plane_area = 1.0;   ///< roof / wall segments smaller than this (m²) give no plane or line
+  /// Roof segments steeper than this (degrees from horizontal) are no roof plane: a retaining
+  /// wall, an embankment or a tank's shell that the segmentation calls roof (|n.z| above its
+  /// wall_max_nz) extends far outside the building's height range when intersected.
+  double roof_max_slope_deg = 60;
   double roof_merge_angle_deg = 5;    ///< roof planes closer than this in normal ...
   double roof_merge_distance = 0.3;   ///< ... and height (m, at the smaller one's centroid) are one plane
   double intersection_min_angle_deg = 10;  ///< roof planes more parallel than this are never intersected

@@ -677,6 +677,7 @@ void check_lod_params(const LodParams& p) {
   need(p.label_truncation > 0, "label_truncation", "> 0", p.label_truncation);
   need(p.label_smoothness >= 0, "label_smoothness", ">= 0", p.label_smoothness);
   need(p.roof_part_min_area >= 0, "roof_part_min_area", ">= 0", p.roof_part_min_area);
+  need(p.roof_max_slope_deg > 0 && p.roof_max_slope_deg < 90, "roof_max_slope_deg", "in (0, 90)", p.roof_max_slope_deg);
   need(p.bbox_tolerance > 0, "bbox_tolerance", "> 0", p.bbox_tolerance);
   need(p.partial_margin >= 0, "partial_margin", ">= 0", p.partial_margin);
   need(p.texture_ray_distance > 0, "texture_ray_distance", "> 0", p.texture_ray_distance);

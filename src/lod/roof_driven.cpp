@@ -142,11 +142,12 @@ std::vector<Candidate> roof_planes(const TriangleSoup& soup, const std::vector<u
                                    const std::vector<int32_t>& fseg, const std::vector<Plane>& planes,
                                    const LodParams& prm) {
   std::map<int, Candidate> by_seg;
+  const double min_nz = std::cos(prm.roof_max_slope_deg * M_PI / 180);
   for (uint32_t f : faces) {
     const int s = fseg[f];
     if (s < 0 || std::size_t(s) >= planes.size() || planes[s].type != PlaneType::roof) continue;
     const Vec3 n = normalized(planes[s].n);
-    if (!(std::abs(n.z) > 0.2)) continue;
+    if (!(std::abs(n.z) > min_nz)) continue;  // steeper than any roof: a wall or a slope
     Candidate& c = by_seg[s];
     c.faces.push_back(f);
     c.area += triangle_area(soup.corner(f, 0), soup.corner(f, 1), soup.corner(f, 2));

@@ -5,6 +5,7 @@
 #include <owt/io.hpp>
 #include "diagnose/internal.hpp"
 #include "scenes.hpp"
+#include "test_support.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -64,16 +65,7 @@ TriangleSoup tetrahedron() {
   return s;
 }
 
-TriangleSoup cube(double side) {
-  TriangleSoup s;
-  for (int i = 0; i < 8; ++i) add_v(s, (i & 1) * side, ((i >> 1) & 1) * side, ((i >> 2) & 1) * side);
-  const int q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& f : q) {
-    add_f(s, f[0], f[1], f[2]);
-    add_f(s, f[0], f[2], f[3]);
-  }
-  return s;
-}
+TriangleSoup cube(double side) { return owt_test::box_soup({0, 0, 0}, {side, side, side}); }
 
 using owt_test::splitmix;
 using owt_test::uniform;

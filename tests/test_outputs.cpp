@@ -27,6 +27,7 @@
 
 using namespace owt;
 using owt_test::TempDir;
+using owt_test::box_soup;
 
 namespace {
 
@@ -46,17 +47,6 @@ Vec3 utm_to_ecef(int zone, bool north, const Vec3& s) {
   return e;
 }
 
-// A closed axis-aligned box as a soup (outward counter-clockwise faces).
-TriangleSoup box_soup(const Vec3& lo, const Vec3& hi) {
-  TriangleSoup s;
-  for (int k = 0; k < 8; ++k) s.positions.push_back({k & 1 ? hi.x : lo.x, k & 2 ? hi.y : lo.y, k & 4 ? hi.z : lo.z});
-  const uint32_t q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& f : q) {
-    s.triangles.push_back({f[0], f[1], f[2]});
-    s.triangles.push_back({f[0], f[2], f[3]});
-  }
-  return s;
-}
 
 // Per-corner UVs from the XY position scaled into [0,1] over `box`.
 void planar_uvs(TriangleSoup& s) {

@@ -27,6 +27,18 @@ using owt::ReferenceMatch;
 using owt::TriangleSoup;
 using owt::Vec3;
 
+// The library run of a real capture cropped to `aoi` at a 0.1 m voxel on 2 threads, as
+// docs/real-data.md runs the samples, into `out`.
+owt::RunParams real_crop_run(const std::string& input, const std::string& out, const std::array<double, 4>& aoi) {
+  owt::RunParams p;
+  p.input = input;
+  p.output_dir = out;
+  p.ingest.aoi = aoi;
+  p.remesh.voxel_size = 0.1;
+  p.threads = 2;
+  return p;
+}
+
 // A flat square roof [x0, x1] x [y0, y1] at height z as two triangles of instance b.
 void add_roof(TriangleSoup& s, std::vector<int32_t>& building, int b, double x0, double y0, double x1, double y1,
               double z = 5) {
@@ -155,12 +167,7 @@ TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
   const std::string reference = std::string(OWT_DATA_DIR) + "/real/chongqing/reference.geojson";
   if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
   owt_test::TempDir dir;
-  owt::RunParams p;
-  p.input = scene;
-  p.output_dir = (dir.path / "out").string();
-  p.ingest.aoi = std::array<double, 4>{50, 25, 86, 58};
-  p.remesh.voxel_size = 0.1;
-  p.threads = 2;
+  const owt::RunParams p = real_crop_run(scene, (dir.path / "out").string(), {50, 25, 86, 58});
   owt::run_pipeline(p);
   const nlohmann::json j = owt::evaluate_against_reference(p.output_dir, reference);
   const nlohmann::json& s = j["summary"];
@@ -189,12 +196,7 @@ TEST(Reference, MaptaphutBlockHallsGetRoofDrivenModels) {
   const std::string reference = std::string(OWT_DATA_DIR) + "/real/maptaphut/reference.geojson";
   if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
   owt_test::TempDir dir;
-  owt::RunParams p;
-  p.input = scene;
-  p.output_dir = (dir.path / "out").string();
-  p.ingest.aoi = std::array<double, 4>{-168, 205, -100, 278};
-  p.remesh.voxel_size = 0.1;
-  p.threads = 2;
+  const owt::RunParams p = real_crop_run(scene, (dir.path / "out").string(), {-168, 205, -100, 278});
   owt::run_pipeline(p);
   const nlohmann::json j = owt::evaluate_against_reference(p.output_dir, reference);
   std::map<std::string, nlohmann::json> by_id;
@@ -218,13 +220,8 @@ TEST(Reference, ChongqingTreeCrownsAreVegetationNotBuildings) {
   if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
   owt_test::TempDir dir;
   auto crop = [&](double share, const std::string& name) {
-    owt::RunParams p;
-    p.input = scene;
-    p.output_dir = (dir.path / name).string();
-    p.ingest.aoi = std::array<double, 4>{-12, 75, 15, 105};
-    p.remesh.voxel_size = 0.1;
+    owt::RunParams p = real_crop_run(scene, (dir.path / name).string(), {-12, 75, 15, 105});
     p.segment.vegetation_max_share = share;
-    p.threads = 2;
     return owt::run_pipeline(p);
   };
   const owt::RunOutcome without = crop(1.0, "without");

@@ -9,6 +9,8 @@
 
 #include <cmath>
 
+#include "test_support.hpp"
+
 TEST(Soup, SplitByFaceGroupKeepsOnlyEachGroupsVertices) {
   owt::TriangleSoup s;
   // A strip of 4 triangles over 6 vertices; groups 1, 0, 1, -1.
@@ -34,17 +36,6 @@ TEST(Soup, SplitByFaceGroupKeepsOnlyEachGroupsVertices) {
 }
 
 namespace {
-// A closed indexed box, outward counter-clockwise faces.
-owt::TriangleSoup closed_box(const owt::Vec3& lo, const owt::Vec3& hi) {
-  owt::TriangleSoup s;
-  for (int k = 0; k < 8; ++k) s.positions.push_back({k & 1 ? hi.x : lo.x, k & 2 ? hi.y : lo.y, k & 4 ? hi.z : lo.z});
-  const uint32_t q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& f : q) {
-    s.triangles.push_back({f[0], f[1], f[2]});
-    s.triangles.push_back({f[0], f[2], f[3]});
-  }
-  return s;
-}
 double signed_volume(const owt::TriangleSoup& s) {
   double v = 0;
   for (const owt::Tri& t : s.triangles) v += owt::dot(s.positions[t[0]], owt::cross(s.positions[t[1]], s.positions[t[2]])) / 6;
@@ -53,7 +44,7 @@ double signed_volume(const owt::TriangleSoup& s) {
 }  // namespace
 
 TEST(Soup, BisectingLongEdgesKeepsAClosedMeshClosedAndItsShape) {
-  owt::TriangleSoup s = closed_box({0, 0, 0}, {100, 3, 7});
+  owt::TriangleSoup s = owt_test::box_soup({0, 0, 0}, {100, 3, 7});
   s.face_material.assign(s.num_faces(), 4);
   const std::size_t splits = owt::bisect_long_edges(s, 5.0);
   EXPECT_GT(splits, 20u);
@@ -76,7 +67,7 @@ TEST(Soup, BisectingLongEdgesKeepsAClosedMeshClosedAndItsShape) {
   ASSERT_EQ(s.face_material.size(), s.num_faces());
   for (int32_t m : s.face_material) EXPECT_EQ(m, 4);
   // Nothing to do below the bound; a bad bound is an error.
-  owt::TriangleSoup small = closed_box({0, 0, 0}, {1, 1, 1});
+  owt::TriangleSoup small = owt_test::box_soup({0, 0, 0}, {1, 1, 1});
   EXPECT_EQ(owt::bisect_long_edges(small, 2.0), 0u);
   EXPECT_EQ(small.num_faces(), 12u);
   EXPECT_THROW(owt::bisect_long_edges(small, 0.0), owt::UsageError);

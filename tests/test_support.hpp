@@ -1,7 +1,8 @@
 #pragma once
 // Helpers shared by the test files: a self-removing temporary folder, whole-file I/O, a command
-// runner and the bad-parameter check of the stages.
+// runner, the bad-parameter check of the stages and a closed box mesh.
 #include <owt/error.hpp>
+#include <owt/soup.hpp>
 
 #include <gtest/gtest.h>
 
@@ -20,6 +21,19 @@
 #include <unistd.h>
 
 namespace owt_test {
+
+/// A closed axis-aligned box [lo, hi] as an indexed soup: 8 vertices (vertex k has the hi
+/// coordinate on x, y, z where bit 0, 1, 2 of k is set), 12 outward counter-clockwise faces.
+inline owt::TriangleSoup box_soup(const owt::Vec3& lo, const owt::Vec3& hi) {
+  owt::TriangleSoup s;
+  for (int k = 0; k < 8; ++k) s.positions.push_back({k & 1 ? hi.x : lo.x, k & 2 ? hi.y : lo.y, k & 4 ? hi.z : lo.z});
+  const uint32_t q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : q) {
+    s.triangles.push_back({f[0], f[1], f[2]});
+    s.triangles.push_back({f[0], f[2], f[3]});
+  }
+  return s;
+}
 
 /// A fresh folder under the system temp dir, removed with everything in it at scope exit.
 struct TempDir {

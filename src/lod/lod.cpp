@@ -170,11 +170,6 @@ std::string lod_detail::assemble(BuildingModel& m, const std::vector<Vec3>& corn
     if (tris.size() + 2 != poly.size()) {
       std::ostringstream os;
       os << to_cityjson_name(types[i]) << " polygon " << i << " (" << poly.size() << " corners) does not triangulate";
-      if (std::getenv("OWT_LOD_DEBUG")) {
-        std::fprintf(stderr, "[asm] polygon %zu:", i);
-        for (int c : polys[i]) std::fprintf(stderr, " %d(%.4f,%.4f,%.4f)", c, corners[c].x, corners[c].y, corners[c].z);
-        std::fprintf(stderr, "\n");
-      }
       return os.str();
     }
     for (int c : polys[i])

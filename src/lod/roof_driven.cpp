@@ -607,7 +607,8 @@ std::map<int, std::vector<double>> vertex_columns(const RoofRings& rr, const std
 
 /// The model's polygons before merging: corners at the column levels, one roof polygon per
 /// ring, the ground polygon, and a wall wherever a ring's edge is higher than its neighbour
-/// (or the floor) on the other side.
+/// (or the floor) on the other side. A polygon that welding leaves with fewer than three
+/// corners is empty (merge_coplanar_walls removes it).
 struct ModelPolygons {
   std::vector<Vec3> corners;
   std::vector<std::vector<int>> polys;  // corner indices
@@ -697,32 +698,20 @@ std::string model_polygons(const Partition& part, const RoofRings& rr, const std
       }
     }
   }
-  // Welded corners can repeat next to each other in a polygon: drop the repeats, and polygons
-  // left with fewer than three corners (a wall of zero width).
-  std::vector<std::vector<int>> kept_polys;
-  std::vector<SurfaceType> kept_types;
-  std::vector<Line2> kept_lines;
-  for (std::size_t i = 0; i < polys.size(); ++i) {
-    std::vector<int> q;
-    for (int c : polys[i])
-      if (q.empty() || q.back() != c) q.push_back(c);
-    while (q.size() > 1 && q.front() == q.back()) q.pop_back();
-    if (q.size() < 3) continue;
-    kept_polys.push_back(std::move(q));
-    kept_types.push_back(types[i]);
-    if (i < wall_line.size()) {
-      kept_lines.resize(kept_polys.size(), Line2{0, 0, NAN});
-      kept_lines.back() = wall_line[i];
-    }
+  // Welded corners can repeat next to each other in a polygon: drop the repeats; a polygon left
+  // with fewer than three corners (a wall of zero width) is emptied, and merge_coplanar_walls
+  // removes the empty ones.
+  for (auto& poly : polys) {
+    poly.erase(std::unique(poly.begin(), poly.end()), poly.end());
+    while (poly.size() > 1 && poly.front() == poly.back()) poly.pop_back();
+    if (poly.size() < 3) poly.clear();
   }
-  polys.swap(kept_polys);
-  types.swap(kept_types);
-  wall_line.swap(kept_lines);
   return {};
 }
 
 /// Walls in one vertical plane that share an edge become one polygon (a gable end under two
-/// roof parts, a wall under roof parts split by a line); merged-away polygons are removed.
+/// roof parts, a wall under roof parts split by a line); merged-away and empty polygons are
+/// removed.
 void merge_coplanar_walls(ModelPolygons& mp) {
   auto& polys = mp.polys;
   auto& types = mp.types;

@@ -16,13 +16,9 @@ TexturedMesh texture_model(const BuildingModel& model, const Source& source, con
   // A triangle's chart spans at most its longest edge; keep that inside a page with its gutters
   // (10 % margin for the rounding of the chart rectangle).
   const double max_edge = 0.9 * double(params.page_size - 2 * params.gutter - 2) * params.texel_size;
-  const TriangleSoup* solid = &model.solid;
-  TriangleSoup bisected;
-  if (max_edge > 0) {
-    bisected = model.solid;
-    if (bisect_long_edges(bisected, max_edge) > 0) solid = &bisected;
-  }
-  tm.soup = make_atlas_uvs(*solid, params, nullptr, &page_sizes, &tm.charts, &tm.charts_split);
+  TriangleSoup solid = model.solid;
+  if (max_edge > 0) bisect_long_edges(solid, max_edge);
+  tm.soup = make_atlas_uvs(solid, params, nullptr, &page_sizes, &tm.charts, &tm.charts_split);
   tm.pages = bake(tm.soup, page_sizes, source, params, &tm.bake);
   return tm;
 }

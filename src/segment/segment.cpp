@@ -754,13 +754,15 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
     if ((std::fabs(r.n.z) >= P.wall_max_nz && r.a >= P.building_min_roof_area) || at_edge[f]) e.roof = true;
     e.top = std::max(e.top, double(g.zhi[f]) - bare_earth.height(g.cen[f].x, g.cen[f].y));
   }
+  // The geometric rules; tanks and vegetation are only looked for among the groups that pass them.
+  const auto passes = [&](const Evidence& e) {
+    return e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof;
+  };
   // Vegetation: a group that shows mostly plant green in the source photos.
   std::vector<uint8_t> plant(static_cast<std::size_t>(np), 0);
   if (vegetation && P.vegetation_max_share < 1)
     for (std::size_t r = 0; r < ev.size(); ++r) {
-      const Evidence& e = ev[r];
-      const bool passes = e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof;
-      plant[r] = passes && e.green > P.vegetation_max_share * e.area;
+      plant[r] = passes(ev[r]) && ev[r].green > P.vegetation_max_share * ev[r].area;
       if (plant[r] && green) ++*green;
     }
   // Storage tanks: the steep faces of a group that passes the other rules lie on a cylinder.
@@ -770,9 +772,7 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
     for (std::size_t f = 0; f < g.n; ++f) {
       if (piece[f] < 0 || !(g.area[f] > 0) || std::fabs(g.nrm[f].z) >= 0.5) continue;
       const std::size_t root = std::size_t(groups.find(piece[f]));
-      const Evidence& e = ev[root];
-      if (e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof && !plant[root])
-        steep[root].push_back({g.cen[f].x, g.cen[f].y, g.area[f]});
+      if (passes(ev[root]) && !plant[root]) steep[root].push_back({g.cen[f].x, g.cen[f].y, g.area[f]});
     }
     for (std::size_t r = 0; r < steep.size(); ++r) {
       if (steep[r].size() < 3) continue;
@@ -795,9 +795,8 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
     const int32_t root = groups.find(piece[f]);
     int32_t& gid = id[std::size_t(root)];
     if (gid == -2) {
-      const Evidence& e = ev[std::size_t(root)];
-      const bool ok = e.area >= P.building_min_area && e.top >= P.building_min_height && e.wall && e.roof && !tank[std::size_t(root)] &&
-                      !plant[std::size_t(root)];
+      const std::size_t r = std::size_t(root);
+      const bool ok = passes(ev[r]) && !tank[r] && !plant[r];
       gid = ok ? next++ : -1;
     }
     bld[f] = gid;

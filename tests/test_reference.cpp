@@ -14,6 +14,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -188,9 +189,11 @@ TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
 
 // The Maptaphut north-west block through the library run at a 0.1 m voxel, against the
 // hand-made reference: the blue hall (a curved vault with annexes) and the two adjoining white
-// halls (one instance) get roof-driven models. Both failed to a prism while two partition
-// vertices at one place gave two corners there (a roof polygon with a zero-length edge that did
-// not triangulate; a wall edge used by three polygons): corners are now welded by position.
+// halls get roof-driven models. Both failed to a prism while two partition vertices at one
+// place gave two corners there (a roof polygon with a zero-length edge that did not
+// triangulate; a wall edge used by three polygons): corners are now welded by position. The
+// white halls, one instance through their shared eave, are split at the valley between their
+// gables (SegmentParams::split_min_roof_area): each is found on its own.
 TEST(Reference, MaptaphutBlockHallsGetRoofDrivenModels) {
   const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-maptaphut-3mx/Scene/Production_1.3mx";
   const std::string reference = std::string(OWT_DATA_DIR) + "/real/maptaphut/reference.geojson";
@@ -209,6 +212,41 @@ TEST(Reference, MaptaphutBlockHallsGetRoofDrivenModels) {
     ASSERT_TRUE(b.contains("source_to_model")) << b.dump();
     EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.5) << b.dump();
   }
+  EXPECT_EQ(by_id["white-hall-north"]["match"], "found") << by_id["white-hall-north"].dump();
+  EXPECT_EQ(by_id["white-hall-south"]["match"], "found") << by_id["white-hall-south"].dump();
+  EXPECT_NE(by_id["white-hall-north"]["instance"], by_id["white-hall-south"]["instance"]);
+}
+
+// The courtyard of the Chongqing capture: four gabled wings (A at the capture's north edge, B
+// across the north end, C and D west and east) whose roofs meet at valleys and whose walls
+// touch. Without the attached-building split they were one instance (one model of 120
+// polygons, "merged" against the reference); split at the valleys and steps between their roof
+// units, each wing is found on its own and gets a roof-driven model.
+TEST(Reference, ChongqingCourtyardWingsAreSeparateBuildings) {
+  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-chongqing-3dtiles/Scene";
+  const std::string reference = std::string(OWT_DATA_DIR) + "/real/chongqing/reference.geojson";
+  if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  owt_test::TempDir dir;
+  const owt::RunParams p = real_crop_run(scene, (dir.path / "out").string(), {28, 52, 75, 106});
+  owt::run_pipeline(p);
+  const nlohmann::json j = owt::evaluate_against_reference(p.output_dir, reference);
+  std::map<std::string, nlohmann::json> by_id;
+  for (const auto& b : j["buildings"]) by_id[b["id"].get<std::string>()] = b;
+  std::set<int> instances;
+  for (const char* id : {"A", "B", "C", "D"}) {
+    ASSERT_TRUE(by_id.count(id)) << id << " " << j.dump();
+    const nlohmann::json& b = by_id[id];
+    EXPECT_EQ(b["match"], "found") << b.dump();
+    if (b["match"] != "found") continue;
+    instances.insert(b["instance"].get<int>());
+    // In the crop some wings' instances reach its edge (the slopes and retaining walls they
+    // stand on): `partial` is then right; in the whole capture B, C and D are `ok`.
+    const std::string status = b.value("status", std::string());
+    EXPECT_TRUE(status == "ok" || status == "partial") << b.dump();
+    EXPECT_EQ(b.value("method", std::string()), "roof_driven") << b.dump();
+    EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.7) << b.dump();
+  }
+  EXPECT_EQ(instances.size(), 4u);
 }
 
 // The tree crowns at the west edge of the Chongqing capture (around (-3, 88) and (0, 94) in its

@@ -79,10 +79,10 @@ struct Result {
   std::vector<owt::BuildingModel> models;
 };
 
-Result reconstruct(const owt::TriangleSoup& soup, double x0, double y0, double x1, double y1, bool stitch = false) {
+Result reconstruct(const owt::TriangleSoup& soup, double x0, double y0, double x1, double y1, bool stitch = false,
+                   owt::SegmentParams sp = {}) {
   Result r;
   const owt::BareEarth be = flat_earth(x0, y0, x1, y1);
-  owt::SegmentParams sp;
   sp.threads = 2;
   r.seg = owt::segment_mesh(soup, &be, sp);
   owt::LodParams lp;
@@ -334,32 +334,41 @@ void expect_attached(const owt::TriangleSoup& soup, const Result& r) {
 }
 }  // namespace
 
-// Two buildings sharing the wall x = 10.1: 6 m and 9 m high. The segmentation makes them one
-// instance (one model with a step wall); split into two instances by hand (the step wall and
-// everything east of it to the tall one) they give two models whose footprints do not overlap.
+// Two buildings sharing the wall x = 10.1: 6 m and 9 m high. The segmentation splits them at
+// the step (two roof units, SegmentParams::split_min_roof_area): two models whose footprints do
+// not overlap, the step wall with the tall one. With the split off they are one instance, one
+// model with a step wall.
 TEST(RoofDriven, AttachedBuildingsDoNotOverlap) {
   const std::vector<Block> bs{{0.1, 0.1, 10.1, 8.1, 6}, {10.1, 0.1, 18.1, 8.1, 9}};
   const auto soup = height_field(-8, -8, 26, 16, kStep, [&](double x, double y) { return blocks(bs, x, y); });
-  Result r = reconstruct(soup, -8, -8, 26, 16);
+  const Result r = reconstruct(soup, -8, -8, 26, 16);
+  ASSERT_EQ(r.seg.buildings, 2u);
   expect_attached(soup, r);
-  if (r.seg.buildings != 1) return;
+  // The step wall (x = 10.1, z 6-9) is the tall building's.
+  int32_t low = -1, high = -1;
+  std::size_t step_faces = 0;
   for (std::size_t f = 0; f < soup.num_faces(); ++f) {
-    if (r.seg.building[f] < 0) continue;
-    const double xc = (soup.corner(f, 0).x + soup.corner(f, 1).x + soup.corner(f, 2).x) / 3;
-    if (xc > 10.0) {
-      r.seg.building[f] = 1;
-      if (r.seg.segment[f] >= 0) r.seg.planes[std::size_t(r.seg.segment[f])].building = 1;
-    }
+    const Vec3 a = soup.corner(f, 0), b = soup.corner(f, 1), c = soup.corner(f, 2);
+    const Vec3 m = (a + b + c) / 3.0;
+    if (std::abs(m.x - 5) < 0.5 && std::abs(m.y - 4) < 0.5 && std::abs(m.z - 6) < 0.01) low = r.seg.building[f];
+    if (std::abs(m.x - 15) < 0.5 && std::abs(m.y - 4) < 0.5 && std::abs(m.z - 9) < 0.01) high = r.seg.building[f];
   }
-  r.seg.buildings = 2;
-  owt::LodParams lp;
-  lp.stitch = false;
-  r.models = owt::build_models(soup, r.seg, lp);
-  ASSERT_EQ(r.models.size(), 2u);
-  for (const auto& m : r.models)
-    std::cout << "[roof-driven] split building " << m.id << ": " << owt::to_string(m.status) << ", "
-              << m.polygons.size() << " polygons, volume " << m.volume << "; " << m.reason << "\n";
-  expect_attached(soup, r);
+  ASSERT_GE(low, 0);
+  ASSERT_GE(high, 0);
+  ASSERT_NE(low, high);
+  for (std::size_t f = 0; f < soup.num_faces(); ++f) {
+    const Vec3 a = soup.corner(f, 0), b = soup.corner(f, 1), c = soup.corner(f, 2);
+    const Vec3 m = (a + b + c) / 3.0;
+    if (std::abs(m.x - 10.1) > 0.1 || m.y < 1 || m.y > 7 || m.z < 6.5 || m.z > 8.5) continue;
+    ++step_faces;
+    EXPECT_EQ(r.seg.building[f], high) << "step wall face " << f;
+  }
+  EXPECT_GT(step_faces, 10u);
+  owt::SegmentParams whole;
+  whole.split_min_roof_area = 0;
+  const Result one = reconstruct(soup, -8, -8, 26, 16, false, whole);
+  ASSERT_EQ(one.seg.buildings, 1u);
+  expect_attached(soup, one);
 }
 
 // The mesh ends at x = 8 through a 12 m long building: partial, modelled for what is there.

@@ -35,10 +35,13 @@ namespace fs = std::filesystem;
 double terrain_z(double x, double y) { return 100 + 0.02 * x + 0.4 * std::sin(x / 9.0) * std::cos(y / 11.0); }
 
 /// An axis-aligned building on the 1 m grid: footprint [x0,x1]x[y0,y1] (integers), eave height
-/// above the highest terrain corner, optional gable ridge along y at the footprint's middle x.
+/// above the highest terrain corner, optional gable ridge along y at the footprint's middle x;
+/// `gables` > 1 puts that many gables side by side across x (an M-shaped roof: attached
+/// buildings meeting at valleys).
 struct Bldg {
   int x0, y0, x1, y1;
   double eave, ridge;  ///< ridge = 0: flat roof
+  int gables = 1;
 };
 
 /// A generated scene: one connected, consistently oriented mesh of terrain + buildings, and a
@@ -78,13 +81,15 @@ Scene make_scene(const std::vector<Bldg>& buildings, int W = 64, int H = 44, boo
     double base = -1e9;
     for (int i = b.x0; i <= b.x1; ++i)
       for (int j = b.y0; j <= b.y1; ++j) base = std::max(base, terrain_z(i, j));
-    double eave = base + b.eave, mid = 0.5 * (b.x0 + b.x1);
+    const double eave = base + b.eave, span = double(b.x1 - b.x0) / b.gables;
+    const auto gable_of = [&](double x) { return std::min(b.gables - 1, int((x - b.x0) / span)); };
     auto roof_z = [&](double x) {
-      return b.ridge > 0 ? eave + (b.ridge - b.eave) * (1 - std::fabs(x - mid) / (0.5 * (b.x1 - b.x0))) : eave;
+      const double mid = b.x0 + span * (gable_of(x) + 0.5);
+      return b.ridge > 0 ? eave + (b.ridge - b.eave) * (1 - std::fabs(x - mid) / (0.5 * span)) : eave;
     };
     int pl0 = sc.planes;
-    // roof planes: flat = pl0+4; gable: west half pl0+4, east half pl0+5
-    sc.planes += b.ridge > 0 ? 6 : 5;
+    // roof planes: flat = pl0+4; gable k: west half pl0+4+2k, east half pl0+5+2k
+    sc.planes += b.ridge > 0 ? 4 + 2 * b.gables : 5;
     std::map<std::pair<int, int>, uint32_t> roof_v;
     for (int i = b.x0; i <= b.x1; ++i)
       for (int j = b.y0; j <= b.y1; ++j) {
@@ -93,7 +98,8 @@ Scene make_scene(const std::vector<Bldg>& buildings, int W = 64, int H = 44, boo
       }
     for (int i = b.x0; i < b.x1; ++i)
       for (int j = b.y0; j < b.y1; ++j) {
-        int pl = b.ridge > 0 ? (i + 0.5 < mid ? pl0 + 4 : pl0 + 5) : pl0 + 4;
+        const int k = gable_of(i + 0.5);
+        int pl = b.ridge > 0 ? (i + 0.5 < b.x0 + span * (k + 0.5) ? pl0 + 4 + 2 * k : pl0 + 5 + 2 * k) : pl0 + 4;
         Vec3 up{0, 0, 1};
         add_tri(roof_v[{i, j}], roof_v[{i + 1, j}], roof_v[{i + 1, j + 1}], up, 1, pl, int(bi));
         add_tri(roof_v[{i, j}], roof_v[{i + 1, j + 1}], roof_v[{i, j + 1}], up, 1, pl, int(bi));
@@ -517,6 +523,39 @@ TEST(Segment, AStorageTankIsNotABuilding) {
   for (std::size_t f = 0; f < tank; ++f) EXPECT_EQ(S.building[f] >= 0, without.building[f] >= 0) << f;
   owt::SegmentParams bad;
   bad.tank_min_inliers = 1.5;
+  EXPECT_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, bad), owt::UsageError);
+}
+
+TEST(Segment, AttachedBuildingsMeetingAtAValleyAreSplit) {
+  // Two gables side by side (an M roof: 24 x 16 m, one building shape, two attached
+  // buildings meeting at a valley), beside a single gable and a flat-roofed house.
+  const std::vector<Bldg> houses{{6, 10, 30, 26, 4, 7, 2}, {38, 8, 50, 20, 4, 0}, {38, 26, 54, 38, 3, 6}};
+  Scene sc = make_scene(houses, 64, 44, false);
+  owt::BareEarth be = owt::bare_earth_from_mesh(terrain_only(64, 44, 1.0), 0.5);
+  owt::SegmentParams off;
+  off.split_min_roof_area = 0;
+  const owt::Segmentation whole = owt::segment_mesh(sc.soup, &be, off);
+  ASSERT_EQ(whole.buildings, 3u);
+  const owt::Segmentation S = owt::segment_mesh(sc.soup, &be, {});
+  ASSERT_EQ(S.buildings, 4u);
+  // The M roof's west and east gables are two instances, each roof face in the one of its gable;
+  // the single gable and the flat house stay one instance each.
+  std::map<int, std::set<int32_t>> instances;  // true building (-1, -2: the M roof's halves) -> instances
+  for (std::size_t f = 0; f < sc.soup.num_faces(); ++f) {
+    if (sc.bldg[f] < 0 || S.building[f] < 0) continue;
+    int key = sc.bldg[f];
+    if (key == 0) {
+      if (sc.cls[f] != 1 || sc.plane[f] < 4) continue;  // the roof faces: planes 4, 5 west; 6, 7 east
+      key = sc.plane[f] <= 5 ? -1 : -2;
+    }
+    instances[key].insert(S.building[f]);
+  }
+  ASSERT_EQ(instances.size(), 4u);
+  for (const auto& [key, ids] : instances) EXPECT_EQ(ids.size(), 1u) << key;
+  EXPECT_NE(*instances[-1].begin(), *instances[-2].begin());
+  EXPECT_NE(*instances[1].begin(), *instances[2].begin());
+  owt::SegmentParams bad;
+  bad.split_min_roof_area = -1;
   EXPECT_THROW(owt::segment_mesh(TriangleSoup{}, nullptr, bad), owt::UsageError);
 }
 

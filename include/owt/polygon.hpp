@@ -20,4 +20,12 @@ std::vector<std::array<uint32_t, 3>> triangulate_polygon_indices(const std::vect
 /// `out` carries them). Returns the number of triangles added.
 std::size_t triangulate_polygon(const std::vector<Vec3>& polygon, TriangleSoup& out);
 
+/// 2D convex hull (Andrew's monotone chain), counter-clockwise, collinear points dropped;
+/// empty when the points span no area.
+std::vector<std::array<double, 2>> convex_hull(std::vector<std::array<double, 2>> points);
+
+/// True when `p` lies inside or on the counter-clockwise convex polygon `hull` (false for an
+/// empty hull).
+bool inside_convex(const std::vector<std::array<double, 2>>& hull, const std::array<double, 2>& p);
+
 }  // namespace owt

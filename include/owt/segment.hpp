@@ -135,6 +135,15 @@ struct SegmentParams {
   /// photo texture (the per-face mask of face_vegetation, owt/vegetation.hpp, passed to
   /// segment_mesh; without a mask the rule is off). 1 = off.
   double vegetation_max_share = 0.3;
+  /// Attached buildings (docs/segment.md, "Attached buildings"): the roof segments of an
+  /// instance (facing up, at most 60° steep) that meet at a convex edge (a ridge, a hip, the
+  /// bend of a vault) or are nearly coplanar are one roof unit; units that meet only at a
+  /// valley, a step or through walls are different buildings. An
+  /// instance with two or more units of at least this roof area (m²) is split: every segment
+  /// goes to the unit nearest to it over the surface, smaller units (stair heads, rooftop
+  /// tanks, dormers) with it. The split is kept only when every part passes the area and height
+  /// rules. 0 = off.
+  double split_min_roof_area = 30.0;
   double vegetation_ray_distance = 1.0;  ///< m, both ways along the face normal into the source
   BareEarthParams bare_earth;       ///< used when no bare earth is given
   int threads = 0;                  ///< 0 = all cores

@@ -113,4 +113,36 @@ std::size_t triangulate_polygon(const std::vector<Vec3>& polygon, TriangleSoup& 
 }
 
 
+std::vector<std::array<double, 2>> convex_hull(std::vector<std::array<double, 2>> p) {
+  std::sort(p.begin(), p.end());
+  p.erase(std::unique(p.begin(), p.end()), p.end());
+  if (p.size() < 3) return {};
+  const auto crs = [](const std::array<double, 2>& o, const std::array<double, 2>& a,
+                      const std::array<double, 2>& b) {
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+  };
+  std::vector<std::array<double, 2>> h(2 * p.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && crs(h[k - 2], h[k - 1], p[i]) <= 1e-12) --k;
+    h[k++] = p[i];
+  }
+  for (std::size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && crs(h[k - 2], h[k - 1], p[i - 1]) <= 1e-12) --k;
+    h[k++] = p[i - 1];
+  }
+  h.resize(k - 1);
+  return h.size() >= 3 ? h : std::vector<std::array<double, 2>>{};
+}
+
+bool inside_convex(const std::vector<std::array<double, 2>>& hull, const std::array<double, 2>& p) {
+  if (hull.size() < 3) return false;
+  for (std::size_t i = 0; i < hull.size(); ++i) {
+    const auto& a = hull[i];
+    const auto& b = hull[(i + 1) % hull.size()];
+    if ((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) < 0) return false;
+  }
+  return true;
+}
+
 }  // namespace owt

@@ -492,29 +492,6 @@ std::string stitch_building(const TriangleSoup& soup, const Segmentation& seg, c
   return assemble(m, final_pos, merged, types);
 }
 
-/// 2D convex hull (Andrew's monotone chain), counter-clockwise, collinear points dropped.
-std::vector<std::array<double, 2>> convex_hull(std::vector<std::array<double, 2>> p) {
-  std::sort(p.begin(), p.end());
-  p.erase(std::unique(p.begin(), p.end()), p.end());
-  if (p.size() < 3) return {};
-  const auto crs = [](const std::array<double, 2>& o, const std::array<double, 2>& a,
-                      const std::array<double, 2>& b) {
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
-  };
-  std::vector<std::array<double, 2>> h(2 * p.size());
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    while (k >= 2 && crs(h[k - 2], h[k - 1], p[i]) <= 1e-12) --k;
-    h[k++] = p[i];
-  }
-  for (std::size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
-    while (k >= t && crs(h[k - 2], h[k - 1], p[i - 1]) <= 1e-12) --k;
-    h[k++] = p[i - 1];
-  }
-  h.resize(k - 1);
-  return h.size() >= 3 ? h : std::vector<std::array<double, 2>>{};
-}
-
 }  // namespace
 
 BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double z1, double simplify) {

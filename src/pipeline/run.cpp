@@ -88,6 +88,7 @@ nlohmann::json run_parameters_json(const RunParams& p) {
             {"capture_edge_margin", s.capture_edge_margin},
             {"tank_max_radius", s.tank_max_radius},
             {"vegetation_max_share", s.vegetation_max_share},
+            {"split_min_roof_area", s.split_min_roof_area},
             {"bare_earth_cell", s.bare_earth.cell}}},
           {"texture",
            {{"texel", t.texel_size},

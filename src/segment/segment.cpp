@@ -11,6 +11,7 @@
 #include <owt/io.hpp>
 #include <owt/log.hpp>
 #include <owt/outer_boundary.hpp>
+#include <owt/polygon.hpp>
 #include <owt/segment.hpp>
 
 #include <algorithm>
@@ -22,6 +23,7 @@
 #include <cstdlib>
 #include <new>
 #include <queue>
+#include <unordered_map>
 
 #include <sys/mman.h>
 
@@ -486,6 +488,7 @@ void check_params(const SegmentParams& p) {
   need(p.clutter_max_radius >= 0, "clutter_max_radius", ">= 0", p.clutter_max_radius);
   need(p.clutter_max_area >= 0, "clutter_max_area", ">= 0", p.clutter_max_area);
   need(p.building_gap >= 0, "building_gap", ">= 0", p.building_gap);
+  need(p.split_min_roof_area >= 0, "split_min_roof_area", ">= 0", p.split_min_roof_area);
   need(p.refine_band >= 0, "refine_band", ">= 0", p.refine_band);
   need(p.building_min_area >= 0, "building_min_area", ">= 0", p.building_min_area);
   need(p.ground_seed_height > 0, "ground_seed_height", "> 0", p.ground_seed_height);
@@ -725,6 +728,258 @@ void bridge_pieces(const DualGraph& g, const std::vector<uint8_t>& nonground, co
   }
 }
 
+/// Attached buildings (SegmentParams::split_min_roof_area, docs/segment.md): splits every
+/// building group (`group[f]`: the group root of a segmented face of a building, else -1) whose
+/// roof falls into two or more large roof units. Roof segments face up at most 60° steep and
+/// have the instance rules' roof area; two of them that share at least 1 m of edge are one unit
+/// when they meet at a convex edge (a ridge, a hip, the bend of a vault: each one's centroid
+/// lies below the other's plane) or are within 10° of coplanar; a valley (concave) or a step
+/// between them is where two attached buildings meet. A unit whose roof lies mostly inside the convex
+/// hull of a larger unit's roof is part of it (a penthouse or stair head on a roof). Every other
+/// segment of a split group goes to a large unit that reaches its top half metre first over the
+/// group's segmented faces and short unsegmented gaps: of those with at least a quarter of the
+/// best share, the one whose roof top is nearest to the segment's top (a step wall belongs to
+/// the part whose roof it rises to); unreached, to the one with the nearest roof centroid. A segment that two units reach (a facade
+/// shared by two attached buildings) is cut: a face goes to the unit whose roof is horizontally
+/// nearest (within 3 m; ties within 0.25 m stay with the segment's unit) and gets a new segment
+/// id (`seg` is relabelled; rebuild the regions after). A split is kept only when
+/// every part passes `building_min_area` and `building_min_height`. Returns per face the unit
+/// (a region id) of its part, -1 where the group is not split; empty when nothing is split.
+std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, const BareEarth& bare_earth,
+                                    const std::vector<Region>& regions, const std::vector<uint8_t>& nonground,
+                                    std::vector<int32_t>& seg, const std::vector<int32_t>& group) {
+  if (!(P.split_min_roof_area > 0) || regions.empty()) return {};
+  const std::size_t nr = regions.size();
+  constexpr double kMinRoofNz = 0.5;         // 60°: as LodParams::roof_max_slope_deg
+  constexpr double kMinSharedEdge = 1.0;     // m
+  constexpr double kCoplanarCos = 0.9848;    // 10°
+  // The group of each region (a region lies in one group) and which regions are roof segments.
+  std::vector<int32_t> region_group(nr, -1);
+  for (std::size_t f = 0; f < g.n; ++f)
+    if (group[f] >= 0 && seg[f] >= 0 && region_group[std::size_t(seg[f])] < 0) region_group[std::size_t(seg[f])] = group[f];
+  std::vector<uint8_t> roof(nr, 0);
+  for (std::size_t r = 0; r < nr; ++r)
+    roof[r] = region_group[r] >= 0 && regions[r].n.z >= kMinRoofNz && regions[r].a >= std::max(P.building_min_roof_area, 1.0);
+  // Shared edge length of each pair of adjacent roof segments.
+  std::unordered_map<uint64_t, double> shared;
+  for (std::size_t f = 0; f < g.n; ++f) {
+    const int32_t s = seg[f];
+    if (group[f] < 0 || s < 0 || !roof[std::size_t(s)]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int32_t o = g.nb[f][k];
+      if (o < 0 || group[o] != group[f] || seg[o] <= s || !roof[std::size_t(seg[o])]) continue;
+      shared[(uint64_t(uint32_t(s)) << 32) | uint32_t(seg[o])] += g.len[f][k];
+    }
+  }
+  const auto centroid = [&](std::size_t r) { return regions[r].sc / regions[r].a; };
+  UnionFind units(nr);
+  for (const auto& [key, len] : shared) {
+    if (len < kMinSharedEdge) continue;
+    const std::size_t s = std::size_t(key >> 32), t = std::size_t(key & 0xffffffffu);
+    const Region& a = regions[s];
+    const Region& b = regions[t];
+    const bool coplanar = dot(a.n, b.n) > kCoplanarCos;
+    // Convex: each segment's centroid lies below the other's plane.
+    const bool convex = dot(b.n, centroid(s)) + b.d < 0 && dot(a.n, centroid(t)) + a.d < 0;
+    if (coplanar || convex) units.unite(uint32_t(s), uint32_t(t));
+  }
+  // Unit roof areas and hulls; a unit mostly inside a larger unit's hull joins it.
+  std::vector<double> unit_area(nr, 0);
+  for (std::size_t r = 0; r < nr; ++r)
+    if (roof[r]) unit_area[units.find(uint32_t(r))] += regions[r].a;
+  std::vector<std::vector<std::array<double, 2>>> unit_points(nr);
+  for (std::size_t f = 0; f < g.n; ++f)
+    if (group[f] >= 0 && seg[f] >= 0 && roof[std::size_t(seg[f])])
+      unit_points[units.find(uint32_t(seg[f]))].push_back({g.cen[f].x, g.cen[f].y});
+  std::unordered_map<int32_t, std::vector<uint32_t>> large;  // group -> its large units, largest first
+  for (std::size_t r = 0; r < nr; ++r)
+    if (roof[r] && std::size_t(units.find(uint32_t(r))) == r && unit_area[r] >= P.split_min_roof_area)
+      large[region_group[r]].push_back(uint32_t(r));
+  std::vector<int32_t> unit_of(nr, -1);  // the large unit of each region of a split group
+  bool any = false;
+  for (auto& [grp, list] : large) {
+    if (list.size() < 2) continue;
+    std::sort(list.begin(), list.end(), [&](uint32_t a, uint32_t b) {
+      return unit_area[a] != unit_area[b] ? unit_area[a] > unit_area[b] : a < b;
+    });
+    std::vector<uint32_t> kept;
+    for (uint32_t u : list) {
+      uint32_t host = u;
+      for (uint32_t k : kept) {
+        const auto hull = convex_hull(unit_points[k]);
+        std::size_t in = 0;
+        for (const auto& q : unit_points[u]) in += inside_convex(hull, q);
+        if (2 * in > unit_points[u].size()) { host = k; break; }
+      }
+      if (host == u) kept.push_back(u);
+      else unit_area[host] += unit_area[u];
+    }
+    if (kept.size() < 2) continue;
+    // Roof segments of kept units (and of units inside them) seed their own unit.
+    for (std::size_t r = 0; r < nr; ++r) {
+      if (!roof[r] || region_group[r] != grp) continue;
+      const uint32_t u = units.find(uint32_t(r));
+      for (uint32_t k : kept)
+        if (u == k) unit_of[r] = int32_t(k);
+      if (unit_of[r] < 0 && unit_area[u] >= P.split_min_roof_area)
+        for (uint32_t k : kept) {  // a large unit inside a kept one
+          const auto hull = convex_hull(unit_points[k]);
+          std::size_t in = 0;
+          for (const auto& q : unit_points[u]) in += inside_convex(hull, q);
+          if (2 * in > unit_points[u].size()) { unit_of[r] = int32_t(k); break; }
+        }
+    }
+    any = true;
+  }
+  if (!any) return {};
+  // Nearest seeded unit over the group's segmented faces and across at most `building_gap` of
+  // unsegmented non-ground faces between them (a rounded eave; multi-source Dijkstra, centroid
+  // steps).
+  const float max_gap = float(std::max(P.building_gap, 1.0));
+  std::vector<float> dist(g.n, INFINITY), gap(g.n, 0.0f);
+  std::vector<int32_t> reach(g.n, -1);
+  using Item = std::pair<float, uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  for (std::size_t f = 0; f < g.n; ++f)
+    if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) {
+      dist[f] = 0;
+      reach[f] = unit_of[std::size_t(seg[f])];
+      queue.push({0.0f, uint32_t(f)});
+    }
+  while (!queue.empty()) {
+    const auto [d, f] = queue.top();
+    queue.pop();
+    if (d > dist[f]) continue;
+    const int32_t own = region_group[std::size_t(reach[f])];
+    for (int k = 0; k < 3; ++k) {
+      const int32_t o = g.nb[f][k];
+      if (o < 0) continue;
+      const float step = float(norm(g.cen[o] - g.cen[f]));
+      const bool across = seg[o] < 0 && nonground[o];
+      if (!across && (seg[o] < 0 || group[o] != own)) continue;
+      const float run = across ? gap[f] + step : 0.0f;
+      if (run > max_gap) continue;
+      const float nd = d + step;
+      if (nd < dist[o]) { dist[o] = nd; gap[o] = run; reach[o] = reach[f]; queue.push({nd, uint32_t(o)}); }
+    }
+  }
+  // Every other region of a split group: the unit that reached most of its top half metre (a
+  // wall between two parts is the facade of the part whose roof it rises to).
+  constexpr double kTopBand = 0.5;  // m
+  std::unordered_map<uint64_t, double> votes;
+  for (std::size_t f = 0; f < g.n; ++f) {
+    if (group[f] < 0 || seg[f] < 0 || reach[f] < 0) continue;
+    const std::size_t r = std::size_t(seg[f]);
+    if (unit_of[r] < 0 && g.zhi[f] >= regions[r].zmax - kTopBand)
+      votes[(uint64_t(uint32_t(r)) << 32) | uint32_t(reach[f])] += g.area[f];
+  }
+  // Among the units with at least a quarter of the best vote, the one whose roof top is nearest
+  // to the segment's top (a wall rising from a low roof to a high one ends at the high roof).
+  std::vector<float> unit_top(nr, -INFINITY);
+  for (std::size_t f = 0; f < g.n; ++f)
+    if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) {
+      float& t = unit_top[std::size_t(unit_of[std::size_t(seg[f])])];
+      t = std::max(t, g.zhi[f]);
+    }
+  std::vector<double> best(nr, 0);
+  for (const auto& [key, a] : votes) best[std::size_t(key >> 32)] = std::max(best[std::size_t(key >> 32)], a);
+  std::vector<int32_t> voted(nr, -1);
+  std::vector<double> voted_gap(nr, INFINITY), voted_area(nr, 0);
+  constexpr double kVoteShare = 0.25;
+  for (const auto& [key, a] : votes) {
+    const std::size_t r = std::size_t(key >> 32);
+    const int32_t u = int32_t(key & 0xffffffffu);
+    if (a < kVoteShare * best[r]) continue;
+    const double gap_top = std::fabs(double(unit_top[std::size_t(u)]) - double(regions[r].zmax));
+    const bool better = gap_top < voted_gap[r] - 1e-6 ||
+                        (gap_top <= voted_gap[r] + 1e-6 && (a > voted_area[r] || (a == voted_area[r] && u < voted[r])));
+    if (better) { voted[r] = u; voted_gap[r] = gap_top; voted_area[r] = a; }
+  }
+  // Roof faces of the seeded units on a horizontal grid, for the faces of a segment that two
+  // units reach (a facade shared by two attached buildings).
+  constexpr double kCell = 0.5, kReachXY = 3.0, kTieXY = 0.25;  // m
+  const auto cell_key = [&](double x, double y) {
+    return (uint64_t(uint32_t(int32_t(std::floor(x / kCell)))) << 32) | uint32_t(int32_t(std::floor(y / kCell)));
+  };
+  std::unordered_map<uint64_t, std::vector<uint32_t>> roof_cells;
+  for (std::size_t f = 0; f < g.n; ++f)
+    if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) roof_cells[cell_key(g.cen[f].x, g.cen[f].y)].push_back(uint32_t(f));
+  std::vector<uint8_t> contested(nr, 0);
+  {
+    std::vector<int32_t> first(nr, -1);
+    for (std::size_t f = 0; f < g.n; ++f) {
+      if (group[f] < 0 || seg[f] < 0 || reach[f] < 0 || unit_of[std::size_t(seg[f])] >= 0) continue;
+      int32_t& u = first[std::size_t(seg[f])];
+      if (u < 0) u = reach[f];
+      else if (u != reach[f]) contested[std::size_t(seg[f])] = 1;
+    }
+  }
+  std::vector<int32_t> part(g.n, -1);
+  std::unordered_map<uint64_t, int32_t> split_id;  // (region, unit) -> new segment id
+  int32_t next_id = int32_t(nr);
+  std::vector<std::pair<uint32_t, int32_t>> relabel;  // face, new segment id
+  for (std::size_t f = 0; f < g.n; ++f) {
+    if (group[f] < 0 || seg[f] < 0) continue;
+    const std::size_t r = std::size_t(seg[f]);
+    if (unit_of[r] >= 0) { part[f] = unit_of[r]; continue; }
+    if (voted[r] < 0) {  // not reached: the seeded unit of this group with the nearest roof centroid
+      double nearest = INFINITY;
+      const Vec3 c = centroid(r);
+      for (std::size_t u = 0; u < nr; ++u)
+        if (unit_of[u] == int32_t(u) && region_group[u] == group[f]) {
+          const Vec3 d = centroid(u) - c;
+          const double h = d.x * d.x + d.y * d.y;
+          if (h < nearest) { nearest = h; voted[r] = int32_t(u); }
+        }
+    }
+    part[f] = voted[r];
+    if (!contested[r]) continue;
+    // A face of a shared segment: the unit whose roof is horizontally nearest (ties: the winner).
+    double best_d = INFINITY, winner_d = INFINITY;
+    int32_t best_u = -1;
+    const int32_t cx = int32_t(std::floor(g.cen[f].x / kCell)), cy = int32_t(std::floor(g.cen[f].y / kCell));
+    const int32_t reach_cells = int32_t(std::ceil(kReachXY / kCell));
+    for (int32_t i = cx - reach_cells; i <= cx + reach_cells; ++i)
+      for (int32_t j = cy - reach_cells; j <= cy + reach_cells; ++j) {
+        const auto it = roof_cells.find((uint64_t(uint32_t(i)) << 32) | uint32_t(j));
+        if (it == roof_cells.end()) continue;
+        for (uint32_t q : it->second) {
+          if (group[q] != group[f]) continue;
+          const double dx = g.cen[q].x - g.cen[f].x, dy = g.cen[q].y - g.cen[f].y, d = std::sqrt(dx * dx + dy * dy);
+          const int32_t u = unit_of[std::size_t(seg[q])];
+          if (d < best_d) { best_d = d; best_u = u; }
+          if (u == voted[r]) winner_d = std::min(winner_d, d);
+        }
+      }
+    if (best_u < 0 || best_u == voted[r] || winner_d <= best_d + kTieXY) continue;
+    part[f] = best_u;
+    const auto [it, added] = split_id.try_emplace((uint64_t(r) << 32) | uint32_t(best_u), next_id);
+    if (added) ++next_id;
+    relabel.push_back({uint32_t(f), it->second});
+  }
+  // Keep a split only when every part passes the area and height rules.
+  std::unordered_map<int32_t, std::pair<double, double>> evidence;  // unit -> area, top
+  for (std::size_t f = 0; f < g.n; ++f) {
+    if (part[f] < 0) continue;
+    auto& e = evidence.try_emplace(part[f], 0.0, -INFINITY).first->second;
+    e.first += g.area[f];
+    e.second = std::max(e.second, double(g.zhi[f]) - bare_earth.height(g.cen[f].x, g.cen[f].y));
+  }
+  std::unordered_map<int32_t, uint8_t> keep_group;
+  for (std::size_t f = 0; f < g.n; ++f) {
+    if (part[f] < 0) continue;
+    const auto& e = evidence[part[f]];
+    const bool ok = e.first >= P.building_min_area && e.second >= P.building_min_height;
+    auto it = keep_group.try_emplace(group[f], 1).first;
+    it->second = it->second && ok;
+  }
+  for (std::size_t f = 0; f < g.n; ++f)
+    if (part[f] >= 0 && !keep_group[group[f]]) part[f] = -1;
+  for (const auto& [f, id] : relabel)
+    if (part[f] >= 0) seg[f] = id;
+  return part;
+}
+
 /// Building instances: groups of segmented faces — connected, or joined by at most
 /// `building_gap` of unsegmented non-ground surface (an eave's underside or a rounded corner the
 /// clutter test dropped) — with enough area, height above bare earth, a wall and a roof (or a
@@ -786,21 +1041,26 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
       if (tank[r] && tanks) ++*tanks;
     }
   }
-  // Instance ids in order of each group's first face.
-  std::vector<int32_t> id(static_cast<std::size_t>(np), -2);
+  // Attached buildings: the parts of groups whose roof falls into several roof units.
+  std::vector<int32_t> group(g.n, -1);
+  for (std::size_t f = 0; f < g.n; ++f) {
+    if (piece[f] < 0) continue;
+    const std::size_t r = std::size_t(groups.find(piece[f]));
+    if (passes(ev[r]) && !tank[r] && !plant[r]) group[f] = int32_t(r);
+  }
+  const std::vector<int32_t> part = split_attached(g, P, bare_earth, regions, nonground, seg, group);
+  // Instance ids in order of each group's (or part's) first face.
+  std::unordered_map<uint64_t, int32_t> id;
   int32_t next = 0;
   std::fill(bld.begin(), bld.end(), -1);
   for (std::size_t f = 0; f < g.n; ++f) {
     if (piece[f] < 0) continue;
-    const int32_t root = groups.find(piece[f]);
-    int32_t& gid = id[std::size_t(root)];
-    if (gid == -2) {
-      const std::size_t r = std::size_t(root);
-      const bool ok = passes(ev[r]) && !tank[r] && !plant[r];
-      gid = ok ? next++ : -1;
-    }
-    bld[f] = gid;
-    if (gid < 0) seg[f] = -1;
+    if (group[f] < 0) { seg[f] = -1; continue; }
+    const int32_t unit = part.empty() ? -1 : part[f];
+    const uint64_t key = (uint64_t(uint32_t(group[f])) << 32) | uint32_t(unit);
+    const auto [it, added] = id.try_emplace(key, next);
+    if (added) ++next;
+    bld[f] = it->second;
   }
   return next;
 }

@@ -247,6 +247,41 @@ TEST(Reference, ChongqingCourtyardWingsAreSeparateBuildings) {
     EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.7) << b.dump();
   }
   EXPECT_EQ(instances.size(), 4u);
+  // No model overlaps its neighbour: the downward (ground) faces of the models, rasterised on a
+  // 0.2 m grid, cover no cell twice (beyond a cell's worth of rounding along shared walls).
+  constexpr double kCell = 0.2;
+  std::map<std::pair<int, int>, int> cover;
+  std::size_t models = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(p.output_dir) / "buildings")) {
+    const auto obj = entry.path() / "model.obj";
+    if (!std::filesystem::exists(obj)) continue;
+    ++models;
+    owt::ObjParseOptions no_textures;
+    no_textures.check_textures = false;
+    const TriangleSoup m = owt::read_obj(obj.string(), nullptr, no_textures);
+    std::set<std::pair<int, int>> cells;
+    for (std::size_t f = 0; f < m.num_faces(); ++f) {
+      const Vec3 a = m.corner(f, 0), b = m.corner(f, 1), c = m.corner(f, 2);
+      if (owt::normalized(owt::triangle_area_vector(a, b, c)).z > -0.9) continue;
+      const auto side = [](const Vec3& u, const Vec3& v, double x, double y) {
+        return (v.x - u.x) * (y - u.y) - (v.y - u.y) * (x - u.x);
+      };
+      for (int i = int(std::floor(std::min({a.x, b.x, c.x}) / kCell)); i * kCell <= std::max({a.x, b.x, c.x}); ++i)
+        for (int j = int(std::floor(std::min({a.y, b.y, c.y}) / kCell)); j * kCell <= std::max({a.y, b.y, c.y}); ++j) {
+          const double x = (i + 0.5) * kCell, y = (j + 0.5) * kCell;
+          const double s0 = side(a, b, x, y), s1 = side(b, c, x, y), s2 = side(c, a, x, y);
+          if ((s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0)) cells.insert({i, j});
+        }
+    }
+    for (const auto& q : cells) ++cover[q];
+  }
+  EXPECT_GE(models, 4u);
+  EXPECT_GT(double(cover.size()) * kCell * kCell, 400.0);  // the wings' footprints alone are ~530 m²
+  double overlap = 0;
+  for (const auto& [q, n] : cover) overlap += n > 1 ? kCell * kCell : 0;
+  EXPECT_LT(overlap, 1.0) << "m² covered by two models";
+  std::cout << "[reference] courtyard crop: " << models << " models, " << double(cover.size()) * kCell * kCell
+            << " m² of footprint, " << overlap << " m² under two\n";
 }
 
 // The tree crowns at the west edge of the Chongqing capture (around (-3, 88) and (0, 94) in its

@@ -155,6 +155,30 @@ TEST(SitePlan, EveryBuildingInExactlyOneTile) {
   EXPECT_EQ(back.to_json(), plan.to_json());
 }
 
+// Without --tile the plan takes the largest multiple of 10 m whose AOI (tile + 2 halo) fits the
+// memory budget by tile_bytes_per_m2. The model stays above what tile processes measured at
+// the default voxel (docs/sites.md: 0.48 MB per m² of AOI at most, a 120 m site's 80 x 80 m
+// AOI at 3.08 GB) with a margin of at least 25 %, and at 4 GB with a 20 m halo it gives 30 m
+// tiles (a 70 x 70 m AOI).
+TEST(SitePlan, TileSideFollowsTheMemoryBudget) {
+  const double per_m2 = owt::tile_bytes_per_m2(0.05);
+  EXPECT_GE(per_m2, 1.25 * 3.08e9 / (80.0 * 80.0));
+  owt::PlanParams pp;
+  pp.halo = 20;
+  pp.voxel = 0.05;
+  pp.memory_budget = 4e9;
+  const owt::SitePlan plan = owt::make_plan(site60() + "/production", pp);
+  const double aoi = plan.tile + 2 * pp.halo, larger = aoi + 10;
+  EXPECT_LE(aoi * aoi * per_m2, pp.memory_budget);
+  EXPECT_GT(larger * larger * per_m2, pp.memory_budget);
+  EXPECT_EQ(plan.tile, 30);
+  // Half the budget: smaller tiles, still within it.
+  pp.memory_budget = 2e9;
+  const owt::SitePlan small = owt::make_plan(site60() + "/production", pp);
+  EXPECT_LT(small.tile, plan.tile);
+  EXPECT_LE(std::pow(small.tile + 2 * pp.halo, 2) * per_m2, pp.memory_budget);
+}
+
 TEST(SitePlan, ClipToRectMeetsExactlyAlongTheEdge) {
   // Two triangles crossing x = 1; clipped left and right they cover the same border segment.
   owt::TriangleSoup s;

@@ -96,10 +96,11 @@ const PlanSourceFile* previous_file(const SitePlan* prev, const std::string& rel
 
 double tile_bytes_per_m2(double voxel) {
   // One square metre of flat surface through the remesh memory model, times the surface per
-  // ground area of a built-up site (terrain + walls + roofs) and the measured ratio of a whole
-  // run's peak RSS to the remesh estimate (docs/sites.md "Memory").
+  // ground area of a built-up site (terrain + walls + roofs) and the ratio of a whole run's peak
+  // RSS to that remesh estimate: measured 0.77-1.07 on site-preset tiles at the default voxel
+  // (docs/sites.md, "Tile side"), 1.5 leaves 40 % over the highest.
   constexpr double kSurfacePerGround = 1.6;
-  constexpr double kRunPeakOverRemesh = 2.0;
+  constexpr double kRunPeakOverRemesh = 1.5;
   TriangleSoup unit;
   unit.positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
   unit.triangles = {{0, 1, 2}, {0, 2, 3}};

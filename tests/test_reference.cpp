@@ -215,6 +215,24 @@ TEST(Reference, MaptaphutBlockHallsGetRoofDrivenModels) {
   EXPECT_EQ(by_id["white-hall-north"]["match"], "found") << by_id["white-hall-north"].dump();
   EXPECT_EQ(by_id["white-hall-south"]["match"], "found") << by_id["white-hall-south"].dump();
   EXPECT_NE(by_id["white-hall-north"]["instance"], by_id["white-hall-south"]["instance"]);
+  // The sheds of 20-45 m²: their flat roofs bend at the rounded eaves, which the curvature
+  // clutter test took for tree patches until small flat roofs were exempt
+  // (SegmentParams::clutter_flat_roof_share); the red shed against the south hall is split
+  // from it at the step between their roofs.
+  for (const char* id : {"blue-shed-east", "blue-shed-west", "red-shed-southwest", "red-shed-south"}) {
+    ASSERT_TRUE(by_id.count(id)) << id;
+    const nlohmann::json& b = by_id[id];
+    EXPECT_EQ(b["match"], "found") << b.dump();
+    EXPECT_EQ(b.value("status", std::string()), "ok") << b.dump();
+  }
+  std::size_t whole = 0, whole_ok = 0;
+  for (const auto& [id, b] : by_id) {
+    if (!b.value("whole", false)) continue;
+    ++whole;
+    whole_ok += b["match"] == "found" && b.value("status", std::string()) == "ok";
+  }
+  EXPECT_EQ(whole, 10u);
+  EXPECT_GE(whole_ok, 7u);
 }
 
 // The courtyard of the Chongqing capture: four gabled wings (A at the capture's north edge, B

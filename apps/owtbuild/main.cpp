@@ -112,7 +112,7 @@ void add_segment_flags(CLI::App* cmd, SegmentFlags& f) {
                   "instances showing more than this share of plant green in the source photos are vegetation, not buildings; 1 = off (default 0.3)")
       ->check(number_in(0, 1));
   cmd->add_option("--split-roof-area", f.params.split_min_roof_area,
-                  "an instance whose roof falls into two or more roof units of at least this area (m²), meeting only at valleys or steps, is split into attached buildings; 0 = off (default 30)")
+                  "an instance whose roof falls into two or more roof units of at least this area (m²), meeting only at valleys or steps, is split into attached buildings; 0 = off (default 15)")
       ->check(number_in(0, 1e6));
 }
 

@@ -99,6 +99,11 @@ struct SegmentParams {
   /// real wall / roof): the region growing cannot tile a crown of radius below ~10 m with
   /// patches this large (tree patches measured up to 19 m², docs/segment.md).
   double clutter_max_area = 30.0;
+  /// A curved segment facing up within ~25° of flat (n.z >= 0.9) with at least this share of
+  /// its area in faces within 10° of its plane stays a plane: a small flat roof whose rounded
+  /// eaves bend the quadric fit (a shed, a container; measured 0.51-0.95 on the real samples'
+  /// small roofs, at most 0.34 on 90 % of the tree and slope patches, docs/segment.md). 1 = off.
+  double clutter_flat_roof_share = 0.5;
   // --- buildings ---
   double building_min_area = 10.0;  ///< planar area (m²) of a building instance
   double building_min_height = 2.5; ///< top above the bare earth (m) of a building instance
@@ -141,9 +146,9 @@ struct SegmentParams {
   /// valley, a step or through walls are different buildings. An
   /// instance with two or more units of at least this roof area (m²) is split: every segment
   /// goes to the unit nearest to it over the surface, smaller units (stair heads, rooftop
-  /// tanks, dormers) with it. The split is kept only when every part passes the area and height
-  /// rules. 0 = off.
-  double split_min_roof_area = 30.0;
+  /// tanks, dormers) with it. A unit whose part fails the area or height rule joins the others.
+  /// 0 = off.
+  double split_min_roof_area = 15.0;
   double vegetation_ray_distance = 1.0;  ///< m, both ways along the face normal into the source
   BareEarthParams bare_earth;       ///< used when no bare earth is given
   int threads = 0;                  ///< 0 = all cores

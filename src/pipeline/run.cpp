@@ -81,6 +81,7 @@ nlohmann::json run_parameters_json(const RunParams& p) {
             {"wall_max_nz", s.wall_max_nz},
             {"clutter_max_radius", s.clutter_max_radius},
             {"clutter_max_area", s.clutter_max_area},
+            {"clutter_flat_roof_share", s.clutter_flat_roof_share},
             {"building_min_area", s.building_min_area},
             {"building_min_height", s.building_min_height},
             {"building_wall_height", s.building_wall_height},

@@ -23,6 +23,7 @@
 #include <cstdlib>
 #include <new>
 #include <queue>
+#include <set>
 #include <unordered_map>
 
 #include <sys/mman.h>
@@ -487,6 +488,8 @@ void check_params(const SegmentParams& p) {
   need(p.merge_distance >= 0, "merge_distance", ">= 0", p.merge_distance);
   need(p.clutter_max_radius >= 0, "clutter_max_radius", ">= 0", p.clutter_max_radius);
   need(p.clutter_max_area >= 0, "clutter_max_area", ">= 0", p.clutter_max_area);
+  need(p.clutter_flat_roof_share >= 0 && p.clutter_flat_roof_share <= 1, "clutter_flat_roof_share", "in [0, 1]",
+       p.clutter_flat_roof_share);
   need(p.building_gap >= 0, "building_gap", ">= 0", p.building_gap);
   need(p.split_min_roof_area >= 0, "split_min_roof_area", ">= 0", p.split_min_roof_area);
   need(p.refine_band >= 0, "refine_band", ">= 0", p.refine_band);
@@ -657,9 +660,20 @@ std::size_t drop_curved_clutter(const DualGraph& g, const SegmentParams& P, std:
                                 std::vector<Region>& regions) {
   std::size_t dropped = 0;
   const auto curv = region_curvatures(g, seg, regions, 12);
+  // Small flat roofs: the area of each segment's faces within 10° of its plane.
+  constexpr double kFlatRoofNz = 0.9, kFaceWithinCos = 0.98481;  // ~25°, 10°
+  std::vector<double> aligned(regions.size(), 0);
+  if (P.clutter_flat_roof_share < 1)
+    for (std::size_t f = 0; f < g.n; ++f) {
+      const int32_t s = seg[f];
+      if (s >= 0 && regions[std::size_t(s)].n.z >= kFlatRoofNz && dot(g.nrm[f], regions[std::size_t(s)].n) >= kFaceWithinCos)
+        aligned[std::size_t(s)] += g.area[f];
+    }
   std::vector<uint8_t> curved(regions.size(), 0);
   for (std::size_t r = 0; r < regions.size(); ++r) {
-    curved[r] = curv[r][1] * P.clutter_max_radius > 1 && regions[r].a < P.clutter_max_area;
+    const bool flat_roof = P.clutter_flat_roof_share < 1 && regions[r].n.z >= kFlatRoofNz &&
+                           aligned[r] >= P.clutter_flat_roof_share * regions[r].a;
+    curved[r] = curv[r][1] * P.clutter_max_radius > 1 && regions[r].a < P.clutter_max_area && !flat_roof;
     dropped += curved[r];
   }
   for (auto& sg : seg) if (sg >= 0 && curved[sg]) sg = -1;
@@ -742,8 +756,9 @@ void bridge_pieces(const DualGraph& g, const std::vector<uint8_t>& nonground, co
 /// the part whose roof it rises to); unreached, to the one with the nearest roof centroid. A segment that two units reach (a facade
 /// shared by two attached buildings) is cut: a face goes to the unit whose roof is horizontally
 /// nearest (within 3 m; ties within 0.25 m stay with the segment's unit) and gets a new segment
-/// id (`seg` is relabelled; rebuild the regions after). A split is kept only when
-/// every part passes `building_min_area` and `building_min_height`. Returns per face the unit
+/// id (`seg` is relabelled; rebuild the regions after). A unit whose part fails
+/// `building_min_area` or `building_min_height` is dropped and the rest assigned again (a group
+/// left with one unit is not split). Returns per face the unit
 /// (a region id) of its part, -1 where the group is not split; empty when nothing is split.
 std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, const BareEarth& bare_earth,
                                     const std::vector<Region>& regions, const std::vector<uint8_t>& nonground,
@@ -832,151 +847,165 @@ std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, 
     any = true;
   }
   if (!any) return {};
-  // Nearest seeded unit over the group's segmented faces and across at most `building_gap` of
-  // unsegmented non-ground faces between them (a rounded eave; multi-source Dijkstra, centroid
-  // steps).
-  const float max_gap = float(std::max(P.building_gap, 1.0));
-  std::vector<float> dist(g.n, INFINITY), gap(g.n, 0.0f);
-  std::vector<int32_t> reach(g.n, -1);
-  using Item = std::pair<float, uint32_t>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
-  for (std::size_t f = 0; f < g.n; ++f)
-    if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) {
-      dist[f] = 0;
-      reach[f] = unit_of[std::size_t(seg[f])];
-      queue.push({0.0f, uint32_t(f)});
-    }
-  while (!queue.empty()) {
-    const auto [d, f] = queue.top();
-    queue.pop();
-    if (d > dist[f]) continue;
-    const int32_t own = region_group[std::size_t(reach[f])];
-    for (int k = 0; k < 3; ++k) {
-      const int32_t o = g.nb[f][k];
-      if (o < 0) continue;
-      const float step = float(norm(g.cen[o] - g.cen[f]));
-      const bool across = seg[o] < 0 && nonground[o];
-      if (!across && (seg[o] < 0 || group[o] != own)) continue;
-      const float run = across ? gap[f] + step : 0.0f;
-      if (run > max_gap) continue;
-      const float nd = d + step;
-      if (nd < dist[o]) { dist[o] = nd; gap[o] = run; reach[o] = reach[f]; queue.push({nd, uint32_t(o)}); }
-    }
-  }
-  // Every other region of a split group: the unit that reached most of its top half metre (a
-  // wall between two parts is the facade of the part whose roof it rises to).
-  constexpr double kTopBand = 0.5;  // m
-  std::unordered_map<uint64_t, double> votes;
-  for (std::size_t f = 0; f < g.n; ++f) {
-    if (group[f] < 0 || seg[f] < 0 || reach[f] < 0) continue;
-    const std::size_t r = std::size_t(seg[f]);
-    if (unit_of[r] < 0 && g.zhi[f] >= regions[r].zmax - kTopBand)
-      votes[(uint64_t(uint32_t(r)) << 32) | uint32_t(reach[f])] += g.area[f];
-  }
-  // Among the units with at least a quarter of the best vote, the one whose roof top is nearest
-  // to the segment's top (a wall rising from a low roof to a high one ends at the high roof).
-  std::vector<float> unit_top(nr, -INFINITY);
-  for (std::size_t f = 0; f < g.n; ++f)
-    if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) {
-      float& t = unit_top[std::size_t(unit_of[std::size_t(seg[f])])];
-      t = std::max(t, g.zhi[f]);
-    }
-  std::vector<double> best(nr, 0);
-  for (const auto& [key, a] : votes) best[std::size_t(key >> 32)] = std::max(best[std::size_t(key >> 32)], a);
-  std::vector<int32_t> voted(nr, -1);
-  std::vector<double> voted_gap(nr, INFINITY), voted_area(nr, 0);
-  constexpr double kVoteShare = 0.25;
-  for (const auto& [key, a] : votes) {
-    const std::size_t r = std::size_t(key >> 32);
-    const int32_t u = int32_t(key & 0xffffffffu);
-    if (a < kVoteShare * best[r]) continue;
-    const double gap_top = std::fabs(double(unit_top[std::size_t(u)]) - double(regions[r].zmax));
-    const bool better = gap_top < voted_gap[r] - 1e-6 ||
-                        (gap_top <= voted_gap[r] + 1e-6 && (a > voted_area[r] || (a == voted_area[r] && u < voted[r])));
-    if (better) { voted[r] = u; voted_gap[r] = gap_top; voted_area[r] = a; }
-  }
-  // Roof faces of the seeded units on a horizontal grid, for the faces of a segment that two
-  // units reach (a facade shared by two attached buildings).
-  constexpr double kCell = 0.5, kReachXY = 3.0, kTieXY = 0.25;  // m
-  const auto cell_key = [&](double x, double y) {
-    return (uint64_t(uint32_t(int32_t(std::floor(x / kCell)))) << 32) | uint32_t(int32_t(std::floor(y / kCell)));
-  };
-  std::unordered_map<uint64_t, std::vector<uint32_t>> roof_cells;
-  for (std::size_t f = 0; f < g.n; ++f)
-    if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) roof_cells[cell_key(g.cen[f].x, g.cen[f].y)].push_back(uint32_t(f));
-  std::vector<uint8_t> contested(nr, 0);
-  {
-    std::vector<int32_t> first(nr, -1);
-    for (std::size_t f = 0; f < g.n; ++f) {
-      if (group[f] < 0 || seg[f] < 0 || reach[f] < 0 || unit_of[std::size_t(seg[f])] >= 0) continue;
-      int32_t& u = first[std::size_t(seg[f])];
-      if (u < 0) u = reach[f];
-      else if (u != reach[f]) contested[std::size_t(seg[f])] = 1;
-    }
-  }
-  std::vector<int32_t> part(g.n, -1);
-  std::unordered_map<uint64_t, int32_t> split_id;  // (region, unit) -> new segment id
-  int32_t next_id = int32_t(nr);
+  // Assign, then drop the units whose part fails the area or height rule (their segments go to
+  // the other units) until every part passes; a group left with one unit is not split.
+  std::vector<int32_t> part;
   std::vector<std::pair<uint32_t, int32_t>> relabel;  // face, new segment id
-  for (std::size_t f = 0; f < g.n; ++f) {
-    if (group[f] < 0 || seg[f] < 0) continue;
-    const std::size_t r = std::size_t(seg[f]);
-    if (unit_of[r] >= 0) { part[f] = unit_of[r]; continue; }
-    if (voted[r] < 0) {  // not reached: the seeded unit of this group with the nearest roof centroid
-      double nearest = INFINITY;
-      const Vec3 c = centroid(r);
-      for (std::size_t u = 0; u < nr; ++u)
-        if (unit_of[u] == int32_t(u) && region_group[u] == group[f]) {
-          const Vec3 d = centroid(u) - c;
-          const double h = d.x * d.x + d.y * d.y;
-          if (h < nearest) { nearest = h; voted[r] = int32_t(u); }
-        }
-    }
-    part[f] = voted[r];
-    if (!contested[r]) continue;
-    // A face of a shared segment: the unit whose roof is horizontally nearest (ties: the winner).
-    double best_d = INFINITY, winner_d = INFINITY;
-    int32_t best_u = -1;
-    const int32_t cx = int32_t(std::floor(g.cen[f].x / kCell)), cy = int32_t(std::floor(g.cen[f].y / kCell));
-    const int32_t reach_cells = int32_t(std::ceil(kReachXY / kCell));
-    for (int32_t i = cx - reach_cells; i <= cx + reach_cells; ++i)
-      for (int32_t j = cy - reach_cells; j <= cy + reach_cells; ++j) {
-        const auto it = roof_cells.find((uint64_t(uint32_t(i)) << 32) | uint32_t(j));
-        if (it == roof_cells.end()) continue;
-        for (uint32_t q : it->second) {
-          if (group[q] != group[f]) continue;
-          const double dx = g.cen[q].x - g.cen[f].x, dy = g.cen[q].y - g.cen[f].y, d = std::sqrt(dx * dx + dy * dy);
-          const int32_t u = unit_of[std::size_t(seg[q])];
-          if (d < best_d) { best_d = d; best_u = u; }
-          if (u == voted[r]) winner_d = std::min(winner_d, d);
-        }
+  for (;;) {
+    // Nearest seeded unit over the group's segmented faces and across at most `building_gap` of
+    // unsegmented non-ground faces between them (a rounded eave; multi-source Dijkstra, centroid
+    // steps).
+    const float max_gap = float(std::max(P.building_gap, 1.0));
+    std::vector<float> dist(g.n, INFINITY), gap(g.n, 0.0f);
+    std::vector<int32_t> reach(g.n, -1);
+    using Item = std::pair<float, uint32_t>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+    for (std::size_t f = 0; f < g.n; ++f)
+      if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) {
+        dist[f] = 0;
+        reach[f] = unit_of[std::size_t(seg[f])];
+        queue.push({0.0f, uint32_t(f)});
       }
-    if (best_u < 0 || best_u == voted[r] || winner_d <= best_d + kTieXY) continue;
-    part[f] = best_u;
-    const auto [it, added] = split_id.try_emplace((uint64_t(r) << 32) | uint32_t(best_u), next_id);
-    if (added) ++next_id;
-    relabel.push_back({uint32_t(f), it->second});
+    while (!queue.empty()) {
+      const auto [d, f] = queue.top();
+      queue.pop();
+      if (d > dist[f]) continue;
+      const int32_t own = region_group[std::size_t(reach[f])];
+      for (int k = 0; k < 3; ++k) {
+        const int32_t o = g.nb[f][k];
+        if (o < 0) continue;
+        const float step = float(norm(g.cen[o] - g.cen[f]));
+        const bool across = seg[o] < 0 && nonground[o];
+        if (!across && (seg[o] < 0 || group[o] != own)) continue;
+        const float run = across ? gap[f] + step : 0.0f;
+        if (run > max_gap) continue;
+        const float nd = d + step;
+        if (nd < dist[o]) { dist[o] = nd; gap[o] = run; reach[o] = reach[f]; queue.push({nd, uint32_t(o)}); }
+      }
+    }
+    // Every other region of a split group: the unit that reached most of its top half metre (a
+    // wall between two parts is the facade of the part whose roof it rises to).
+    constexpr double kTopBand = 0.5;  // m
+    std::unordered_map<uint64_t, double> votes;
+    for (std::size_t f = 0; f < g.n; ++f) {
+      if (group[f] < 0 || seg[f] < 0 || reach[f] < 0) continue;
+      const std::size_t r = std::size_t(seg[f]);
+      if (unit_of[r] < 0 && g.zhi[f] >= regions[r].zmax - kTopBand)
+        votes[(uint64_t(uint32_t(r)) << 32) | uint32_t(reach[f])] += g.area[f];
+    }
+    // Among the units with at least a quarter of the best vote, the one whose roof top is nearest
+    // to the segment's top (a wall rising from a low roof to a high one ends at the high roof).
+    std::vector<float> unit_top(nr, -INFINITY);
+    for (std::size_t f = 0; f < g.n; ++f)
+      if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) {
+        float& t = unit_top[std::size_t(unit_of[std::size_t(seg[f])])];
+        t = std::max(t, g.zhi[f]);
+      }
+    std::vector<double> best(nr, 0);
+    for (const auto& [key, a] : votes) best[std::size_t(key >> 32)] = std::max(best[std::size_t(key >> 32)], a);
+    std::vector<int32_t> voted(nr, -1);
+    std::vector<double> voted_gap(nr, INFINITY), voted_area(nr, 0);
+    constexpr double kVoteShare = 0.25;
+    for (const auto& [key, a] : votes) {
+      const std::size_t r = std::size_t(key >> 32);
+      const int32_t u = int32_t(key & 0xffffffffu);
+      if (a < kVoteShare * best[r]) continue;
+      const double gap_top = std::fabs(double(unit_top[std::size_t(u)]) - double(regions[r].zmax));
+      const bool better = gap_top < voted_gap[r] - 1e-6 ||
+                          (gap_top <= voted_gap[r] + 1e-6 && (a > voted_area[r] || (a == voted_area[r] && u < voted[r])));
+      if (better) { voted[r] = u; voted_gap[r] = gap_top; voted_area[r] = a; }
+    }
+    // Roof faces of the seeded units on a horizontal grid, for the faces of a segment that two
+    // units reach (a facade shared by two attached buildings).
+    constexpr double kCell = 0.5, kReachXY = 3.0, kTieXY = 0.25;  // m
+    const auto cell_key = [&](double x, double y) {
+      return (uint64_t(uint32_t(int32_t(std::floor(x / kCell)))) << 32) | uint32_t(int32_t(std::floor(y / kCell)));
+    };
+    std::unordered_map<uint64_t, std::vector<uint32_t>> roof_cells;
+    for (std::size_t f = 0; f < g.n; ++f)
+      if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) roof_cells[cell_key(g.cen[f].x, g.cen[f].y)].push_back(uint32_t(f));
+    std::vector<uint8_t> contested(nr, 0);
+    {
+      std::vector<int32_t> first(nr, -1);
+      for (std::size_t f = 0; f < g.n; ++f) {
+        if (group[f] < 0 || seg[f] < 0 || reach[f] < 0 || unit_of[std::size_t(seg[f])] >= 0) continue;
+        int32_t& u = first[std::size_t(seg[f])];
+        if (u < 0) u = reach[f];
+        else if (u != reach[f]) contested[std::size_t(seg[f])] = 1;
+      }
+    }
+    part.assign(g.n, -1);
+    relabel.clear();
+    std::unordered_map<uint64_t, int32_t> split_id;  // (region, unit) -> new segment id
+    int32_t next_id = int32_t(nr);
+    for (std::size_t f = 0; f < g.n; ++f) {
+      if (group[f] < 0 || seg[f] < 0) continue;
+      const std::size_t r = std::size_t(seg[f]);
+      if (unit_of[r] >= 0) { part[f] = unit_of[r]; continue; }
+      if (voted[r] < 0) {  // not reached: the seeded unit of this group with the nearest roof centroid
+        double nearest = INFINITY;
+        const Vec3 c = centroid(r);
+        for (std::size_t u = 0; u < nr; ++u)
+          if (unit_of[u] == int32_t(u) && region_group[u] == group[f]) {
+            const Vec3 d = centroid(u) - c;
+            const double h = d.x * d.x + d.y * d.y;
+            if (h < nearest) { nearest = h; voted[r] = int32_t(u); }
+          }
+      }
+      part[f] = voted[r];
+      if (!contested[r]) continue;
+      // A face of a shared segment: the unit whose roof is horizontally nearest (ties: the winner).
+      double best_d = INFINITY, winner_d = INFINITY;
+      int32_t best_u = -1;
+      const int32_t cx = int32_t(std::floor(g.cen[f].x / kCell)), cy = int32_t(std::floor(g.cen[f].y / kCell));
+      const int32_t reach_cells = int32_t(std::ceil(kReachXY / kCell));
+      for (int32_t i = cx - reach_cells; i <= cx + reach_cells; ++i)
+        for (int32_t j = cy - reach_cells; j <= cy + reach_cells; ++j) {
+          const auto it = roof_cells.find((uint64_t(uint32_t(i)) << 32) | uint32_t(j));
+          if (it == roof_cells.end()) continue;
+          for (uint32_t q : it->second) {
+            if (group[q] != group[f]) continue;
+            const double dx = g.cen[q].x - g.cen[f].x, dy = g.cen[q].y - g.cen[f].y, d = std::sqrt(dx * dx + dy * dy);
+            const int32_t u = unit_of[std::size_t(seg[q])];
+            if (d < best_d) { best_d = d; best_u = u; }
+            if (u == voted[r]) winner_d = std::min(winner_d, d);
+          }
+        }
+      if (best_u < 0 || best_u == voted[r] || winner_d <= best_d + kTieXY) continue;
+      part[f] = best_u;
+      const auto [it, added] = split_id.try_emplace((uint64_t(r) << 32) | uint32_t(best_u), next_id);
+      if (added) ++next_id;
+      relabel.push_back({uint32_t(f), it->second});
+    }
+    std::unordered_map<int32_t, std::pair<double, double>> evidence;  // unit -> area, top
+    for (std::size_t f = 0; f < g.n; ++f) {
+      if (part[f] < 0) continue;
+      auto& e = evidence.try_emplace(part[f], 0.0, -INFINITY).first->second;
+      e.first += g.area[f];
+      e.second = std::max(e.second, double(g.zhi[f]) - bare_earth.height(g.cen[f].x, g.cen[f].y));
+    }
+    bool dropped = false;
+    for (std::size_t r = 0; r < nr; ++r) {
+      if (unit_of[r] < 0) continue;
+      const auto it = evidence.find(unit_of[r]);
+      if (it == evidence.end() || it->second.first < P.building_min_area || it->second.second < P.building_min_height) {
+        unit_of[r] = -1;
+        dropped = true;
+      }
+    }
+    if (!dropped) break;
+    std::unordered_map<int32_t, std::set<int32_t>> left;  // group -> its remaining units
+    for (std::size_t r = 0; r < nr; ++r)
+      if (unit_of[r] >= 0) left[region_group[r]].insert(unit_of[r]);
+    bool any_left = false;
+    for (std::size_t r = 0; r < nr; ++r)
+      if (unit_of[r] >= 0) {
+        if (left[region_group[r]].size() < 2) unit_of[r] = -1;
+        else any_left = true;
+      }
+    if (!any_left) return {};
   }
-  // Keep a split only when every part passes the area and height rules.
-  std::unordered_map<int32_t, std::pair<double, double>> evidence;  // unit -> area, top
-  for (std::size_t f = 0; f < g.n; ++f) {
-    if (part[f] < 0) continue;
-    auto& e = evidence.try_emplace(part[f], 0.0, -INFINITY).first->second;
-    e.first += g.area[f];
-    e.second = std::max(e.second, double(g.zhi[f]) - bare_earth.height(g.cen[f].x, g.cen[f].y));
-  }
-  std::unordered_map<int32_t, uint8_t> keep_group;
-  for (std::size_t f = 0; f < g.n; ++f) {
-    if (part[f] < 0) continue;
-    const auto& e = evidence[part[f]];
-    const bool ok = e.first >= P.building_min_area && e.second >= P.building_min_height;
-    auto it = keep_group.try_emplace(group[f], 1).first;
-    it->second = it->second && ok;
-  }
-  for (std::size_t f = 0; f < g.n; ++f)
-    if (part[f] >= 0 && !keep_group[group[f]]) part[f] = -1;
-  for (const auto& [f, id] : relabel)
-    if (part[f] >= 0) seg[f] = id;
+  for (const auto& [f, id] : relabel) seg[f] = id;
   return part;
 }
 

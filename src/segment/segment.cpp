@@ -753,13 +753,14 @@ void bridge_pieces(const DualGraph& g, const std::vector<uint8_t>& nonground, co
 /// segment of a split group goes to a large unit that reaches its top half metre first over the
 /// group's segmented faces and short unsegmented gaps: of those with at least a quarter of the
 /// best share, the one whose roof top is nearest to the segment's top (a step wall belongs to
-/// the part whose roof it rises to); unreached, to the one with the nearest roof centroid. A segment that two units reach (a facade
-/// shared by two attached buildings) is cut: a face goes to the unit whose roof is horizontally
-/// nearest (within 3 m; ties within 0.25 m stay with the segment's unit) and gets a new segment
-/// id (`seg` is relabelled; rebuild the regions after). A unit whose part fails
-/// `building_min_area` or `building_min_height` is dropped and the rest assigned again (a group
-/// left with one unit is not split). Returns per face the unit
-/// (a region id) of its part, -1 where the group is not split; empty when nothing is split.
+/// the part whose roof it rises to); unreached, to the one with the nearest roof centroid. A
+/// segment that two units reach (a facade shared by two attached buildings) is cut: a face that
+/// another unit reached first goes to the unit whose roof is horizontally nearest (within 3 m;
+/// ties within 0.25 m stay with the segment's unit) and gets a new segment id (`seg` is
+/// relabelled; rebuild the regions after). A unit whose part fails `building_min_area` or
+/// `building_min_height` is dropped and the rest assigned again (a group left with one unit is
+/// not split). Returns per face the unit (a region id) of its part, -1 where the group is not
+/// split; empty when nothing is split.
 std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, const BareEarth& bare_earth,
                                     const std::vector<Region>& regions, const std::vector<uint8_t>& nonground,
                                     std::vector<int32_t>& seg, const std::vector<int32_t>& group) {
@@ -817,32 +818,32 @@ std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, 
     std::sort(list.begin(), list.end(), [&](uint32_t a, uint32_t b) {
       return unit_area[a] != unit_area[b] ? unit_area[a] > unit_area[b] : a < b;
     });
+    // Largest first: each unit is kept or joins the first kept unit whose roof hull holds most
+    // of its roof faces.
     std::vector<uint32_t> kept;
+    std::vector<std::vector<std::array<double, 2>>> hulls;  // of the kept units
+    std::unordered_map<uint32_t, uint32_t> host;             // every large unit -> its kept unit
     for (uint32_t u : list) {
-      uint32_t host = u;
-      for (uint32_t k : kept) {
-        const auto hull = convex_hull(unit_points[k]);
+      uint32_t h = u;
+      for (std::size_t i = 0; i < kept.size() && h == u; ++i) {
         std::size_t in = 0;
-        for (const auto& q : unit_points[u]) in += inside_convex(hull, q);
-        if (2 * in > unit_points[u].size()) { host = k; break; }
+        for (const auto& q : unit_points[u]) in += inside_convex(hulls[i], q);
+        if (2 * in > unit_points[u].size()) h = kept[i];
       }
-      if (host == u) kept.push_back(u);
-      else unit_area[host] += unit_area[u];
+      host[u] = h;
+      if (h == u) {
+        kept.push_back(u);
+        hulls.push_back(convex_hull(unit_points[u]));
+      } else {
+        unit_area[h] += unit_area[u];
+      }
     }
     if (kept.size() < 2) continue;
-    // Roof segments of kept units (and of units inside them) seed their own unit.
+    // Roof segments of large units seed their kept unit.
     for (std::size_t r = 0; r < nr; ++r) {
       if (!roof[r] || region_group[r] != grp) continue;
-      const uint32_t u = units.find(uint32_t(r));
-      for (uint32_t k : kept)
-        if (u == k) unit_of[r] = int32_t(k);
-      if (unit_of[r] < 0 && unit_area[u] >= P.split_min_roof_area)
-        for (uint32_t k : kept) {  // a large unit inside a kept one
-          const auto hull = convex_hull(unit_points[k]);
-          std::size_t in = 0;
-          for (const auto& q : unit_points[u]) in += inside_convex(hull, q);
-          if (2 * in > unit_points[u].size()) { unit_of[r] = int32_t(k); break; }
-        }
+      const auto it = host.find(units.find(uint32_t(r)));
+      if (it != host.end()) unit_of[r] = int32_t(it->second);
     }
     any = true;
   }
@@ -953,9 +954,10 @@ std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, 
           }
       }
       part[f] = voted[r];
-      if (!contested[r]) continue;
-      // A face of a shared segment: the unit whose roof is horizontally nearest (ties: the winner).
-      double best_d = INFINITY, winner_d = INFINITY;
+      // A face of a shared segment that another unit reached first: the unit whose roof is
+      // horizontally nearest (ties: the winner).
+      if (!contested[r] || reach[f] < 0 || reach[f] == voted[r]) continue;
+      double best_d = INFINITY, winner_d = INFINITY;  // squared
       int32_t best_u = -1;
       const int32_t cx = int32_t(std::floor(g.cen[f].x / kCell)), cy = int32_t(std::floor(g.cen[f].y / kCell));
       const int32_t reach_cells = int32_t(std::ceil(kReachXY / kCell));
@@ -965,13 +967,13 @@ std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, 
           if (it == roof_cells.end()) continue;
           for (uint32_t q : it->second) {
             if (group[q] != group[f]) continue;
-            const double dx = g.cen[q].x - g.cen[f].x, dy = g.cen[q].y - g.cen[f].y, d = std::sqrt(dx * dx + dy * dy);
+            const double dx = g.cen[q].x - g.cen[f].x, dy = g.cen[q].y - g.cen[f].y, d = dx * dx + dy * dy;
             const int32_t u = unit_of[std::size_t(seg[q])];
             if (d < best_d) { best_d = d; best_u = u; }
             if (u == voted[r]) winner_d = std::min(winner_d, d);
           }
         }
-      if (best_u < 0 || best_u == voted[r] || winner_d <= best_d + kTieXY) continue;
+      if (best_u < 0 || best_u == voted[r] || std::sqrt(winner_d) <= std::sqrt(best_d) + kTieXY) continue;
       part[f] = best_u;
       const auto [it, added] = split_id.try_emplace((uint64_t(r) << 32) | uint32_t(best_u), next_id);
       if (added) ++next_id;

@@ -536,8 +536,10 @@ TEST(Segment, AttachedBuildingsMeetingAtAValleyAreSplit) {
   off.split_min_roof_area = 0;
   const owt::Segmentation whole = owt::segment_mesh(sc.soup, &be, off);
   ASSERT_EQ(whole.buildings, 3u);
+  EXPECT_EQ(whole.split_instances, 0u);
   const owt::Segmentation S = owt::segment_mesh(sc.soup, &be, {});
   ASSERT_EQ(S.buildings, 4u);
+  EXPECT_EQ(S.split_instances, 2u);
   // The M roof's west and east gables are two instances, each roof face in the one of its gable;
   // the single gable and the flat house stay one instance each.
   std::map<int, std::set<int32_t>> instances;  // true building (-1, -2: the M roof's halves) -> instances

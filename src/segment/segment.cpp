@@ -1019,7 +1019,8 @@ std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, 
 int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEarth& bare_earth,
                        const std::vector<Region>& regions, const std::vector<uint8_t>& at_edge,
                        const std::vector<uint8_t>& nonground, const std::vector<uint8_t>* vegetation,
-                       std::vector<int32_t>& seg, std::vector<int32_t>& bld, std::size_t* tanks, std::size_t* green) {
+                       std::vector<int32_t>& seg, std::vector<int32_t>& bld, std::size_t* tanks, std::size_t* green,
+                       std::size_t* split_instances) {
   std::vector<int32_t> piece;
   const int32_t np = segmented_pieces(g, seg, piece);
   UnionFind groups(static_cast<std::size_t>(np));
@@ -1090,7 +1091,10 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
     const int32_t unit = part.empty() ? -1 : part[f];
     const uint64_t key = (uint64_t(uint32_t(group[f])) << 32) | uint32_t(unit);
     const auto [it, added] = id.try_emplace(key, next);
-    if (added) ++next;
+    if (added) {
+      ++next;
+      if (unit >= 0 && split_instances) ++*split_instances;
+    }
     bld[f] = it->second;
   }
   return next;
@@ -1189,7 +1193,9 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
                                            ? faces_near_outer_boundary(soup, P.capture_edge_margin)
                                            : std::vector<uint8_t>(n, 0);
   t0 = Clock::now();
-  find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld, &S.tanks, &S.vegetation);
+  std::size_t split_first = 0;
+  find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld, &S.tanks, &S.vegetation,
+                 &split_first);
   rebuild_regions(g, seg, regions);
   S.seconds_instances = since(t0);
 
@@ -1201,7 +1207,8 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   }
   S.seconds_refine = since(t0);
   t0 = Clock::now();
-  S.buildings = std::size_t(find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld, &S.tanks, &S.vegetation));
+  S.buildings = std::size_t(find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld,
+                                           &S.tanks, &S.vegetation, &S.split_instances));
   rebuild_regions(g, seg, regions);
   S.seconds_instances += since(t0);
 
@@ -1255,6 +1262,7 @@ nlohmann::json segmentation_counts(const Segmentation& s) {
           {"clutter_segments", s.clutter_segments},
           {"tanks", s.tanks},
           {"vegetation", s.vegetation},
+          {"split_instances", s.split_instances},
           {"maxflow", s.maxflow},
           {"bare_earth_estimated", s.bare_earth_estimated},
           {"seconds_bare_earth", s.seconds_bare_earth},

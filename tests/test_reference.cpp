@@ -40,6 +40,32 @@ owt::RunParams real_crop_run(const std::string& input, const std::string& out, c
   return p;
 }
 
+// A real sample in ../shared/data and its hand-made reference in data/real/.
+struct RealSample {
+  std::string scene, reference;
+};
+RealSample chongqing() {
+  return {std::string(OWT_SHARED_DATA_DIR) + "/real-chongqing-3dtiles/Scene",
+          std::string(OWT_DATA_DIR) + "/real/chongqing/reference.geojson"};
+}
+RealSample maptaphut() {
+  return {std::string(OWT_SHARED_DATA_DIR) + "/real-maptaphut-3mx/Scene/Production_1.3mx",
+          std::string(OWT_DATA_DIR) + "/real/maptaphut/reference.geojson"};
+}
+
+// real_crop_run of `sample` cropped to `aoi` into `out`, scored against its reference.
+nlohmann::json crop_against_reference(const RealSample& sample, const std::string& out, const std::array<double, 4>& aoi) {
+  owt::run_pipeline(real_crop_run(sample.scene, out, aoi));
+  return owt::evaluate_against_reference(out, sample.reference);
+}
+
+// The reference buildings of an evaluation, by their id.
+std::map<std::string, nlohmann::json> buildings_by_id(const nlohmann::json& evaluation) {
+  std::map<std::string, nlohmann::json> by_id;
+  for (const auto& b : evaluation["buildings"]) by_id[b["id"].get<std::string>()] = b;
+  return by_id;
+}
+
 // A flat square roof [x0, x1] x [y0, y1] at height z as two triangles of instance b.
 void add_roof(TriangleSoup& s, std::vector<int32_t>& building, int b, double x0, double y0, double x1, double y1,
               double z = 5) {
@@ -164,13 +190,10 @@ TEST(Reference, BadReferenceFilesAreRefusedNamingTheFile) {
 // side is under tree crowns), ok, roof-driven, source faces -> model RMS 0.07 m; E (a small shed
 // in a walled yard) and G (a 3 x 6 m blue roof) missed; no instance outside the reference.
 TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
-  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-chongqing-3dtiles/Scene";
-  const std::string reference = std::string(OWT_DATA_DIR) + "/real/chongqing/reference.geojson";
-  if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  const RealSample sample = chongqing();
+  if (!std::filesystem::exists(sample.scene)) GTEST_SKIP() << "shared data not present: " << sample.scene;
   owt_test::TempDir dir;
-  const owt::RunParams p = real_crop_run(scene, (dir.path / "out").string(), {50, 25, 86, 58});
-  owt::run_pipeline(p);
-  const nlohmann::json j = owt::evaluate_against_reference(p.output_dir, reference);
+  const nlohmann::json j = crop_against_reference(sample, (dir.path / "out").string(), {50, 25, 86, 58});
   const nlohmann::json& s = j["summary"];
   EXPECT_EQ(s["reference_buildings"], 3);  // E, F, G lie in the crop; the other six are outside it
   EXPECT_EQ(s["outside_the_run"].size(), 6u);
@@ -195,15 +218,11 @@ TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
 // white halls, one instance through their shared eave, are split at the valley between their
 // gables (SegmentParams::split_min_roof_area): each is found on its own.
 TEST(Reference, MaptaphutBlockHallsGetRoofDrivenModels) {
-  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-maptaphut-3mx/Scene/Production_1.3mx";
-  const std::string reference = std::string(OWT_DATA_DIR) + "/real/maptaphut/reference.geojson";
-  if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  const RealSample sample = maptaphut();
+  if (!std::filesystem::exists(sample.scene)) GTEST_SKIP() << "shared data not present: " << sample.scene;
   owt_test::TempDir dir;
-  const owt::RunParams p = real_crop_run(scene, (dir.path / "out").string(), {-168, 205, -100, 278});
-  owt::run_pipeline(p);
-  const nlohmann::json j = owt::evaluate_against_reference(p.output_dir, reference);
-  std::map<std::string, nlohmann::json> by_id;
-  for (const auto& b : j["buildings"]) by_id[b["id"].get<std::string>()] = b;
+  std::map<std::string, nlohmann::json> by_id =
+      buildings_by_id(crop_against_reference(sample, (dir.path / "out").string(), {-168, 205, -100, 278}));
   for (const char* id : {"blue-hall", "white-hall-north", "white-hall-south"}) {
     ASSERT_TRUE(by_id.count(id)) << id;
     const nlohmann::json& b = by_id[id];
@@ -241,15 +260,12 @@ TEST(Reference, MaptaphutBlockHallsGetRoofDrivenModels) {
 // polygons, "merged" against the reference); split at the valleys and steps between their roof
 // units, each wing is found on its own and gets a roof-driven model.
 TEST(Reference, ChongqingCourtyardWingsAreSeparateBuildings) {
-  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-chongqing-3dtiles/Scene";
-  const std::string reference = std::string(OWT_DATA_DIR) + "/real/chongqing/reference.geojson";
-  if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
+  const RealSample sample = chongqing();
+  if (!std::filesystem::exists(sample.scene)) GTEST_SKIP() << "shared data not present: " << sample.scene;
   owt_test::TempDir dir;
-  const owt::RunParams p = real_crop_run(scene, (dir.path / "out").string(), {28, 52, 75, 106});
-  owt::run_pipeline(p);
-  const nlohmann::json j = owt::evaluate_against_reference(p.output_dir, reference);
-  std::map<std::string, nlohmann::json> by_id;
-  for (const auto& b : j["buildings"]) by_id[b["id"].get<std::string>()] = b;
+  const std::string out = (dir.path / "out").string();
+  const nlohmann::json j = crop_against_reference(sample, out, {28, 52, 75, 106});
+  std::map<std::string, nlohmann::json> by_id = buildings_by_id(j);
   std::set<int> instances;
   for (const char* id : {"A", "B", "C", "D"}) {
     ASSERT_TRUE(by_id.count(id)) << id << " " << j.dump();
@@ -270,7 +286,7 @@ TEST(Reference, ChongqingCourtyardWingsAreSeparateBuildings) {
   constexpr double kCell = 0.2;
   std::map<std::pair<int, int>, int> cover;
   std::size_t models = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(p.output_dir) / "buildings")) {
+  for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(out) / "buildings")) {
     const auto obj = entry.path() / "model.obj";
     if (!std::filesystem::exists(obj)) continue;
     ++models;
@@ -307,7 +323,7 @@ TEST(Reference, ChongqingCourtyardWingsAreSeparateBuildings) {
 // made a building of them (a prism) until the vegetation rule, which reads the photo colour
 // under the faces: measured 42-96 % plant green there, against 0-4 % on the capture's buildings.
 TEST(Reference, ChongqingTreeCrownsAreVegetationNotBuildings) {
-  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-chongqing-3dtiles/Scene";
+  const std::string scene = chongqing().scene;
   if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
   owt_test::TempDir dir;
   auto crop = [&](double share, const std::string& name) {
@@ -332,8 +348,7 @@ TEST(Reference, ChongqingTreeCrownsAreVegetationNotBuildings) {
 // SegmentParams::building_gap (1 m) of such surface they are found (as one instance: the two
 // halls adjoin); with the gap 0 they were missed (the block's run before the bridge).
 TEST(Reference, MaptaphutHallsAreFoundAcrossTheirEaveGaps) {
-  const std::string scene = std::string(OWT_SHARED_DATA_DIR) + "/real-maptaphut-3mx/Scene/Production_1.3mx";
-  const std::string reference = std::string(OWT_DATA_DIR) + "/real/maptaphut/reference.geojson";
+  const auto [scene, reference] = maptaphut();
   if (!std::filesystem::exists(scene)) GTEST_SKIP() << "shared data not present: " << scene;
   owt::IngestParams ip;
   ip.aoi = std::array<double, 4>{-168, 205, -100, 278};  // the block, as docs/real-data.md runs it

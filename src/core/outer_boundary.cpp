@@ -1,7 +1,6 @@
 /// Faces near the outer boundary loop of a surface (see owt/outer_boundary.hpp).
 #include <owt/outer_boundary.hpp>
 
-
 #include <cmath>
 #include <unordered_map>
 #include <unordered_set>
@@ -12,7 +11,6 @@
 namespace owt {
 
 namespace {
-
 
 /// The vertices of the boundary loop whose XY box has the largest area.
 std::vector<uint32_t> outer_loop(const TriangleSoup& soup) {

@@ -884,8 +884,8 @@ std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, 
         if (nd < dist[o]) { dist[o] = nd; gap[o] = run; reach[o] = reach[f]; queue.push({nd, uint32_t(o)}); }
       }
     }
-    // Every other region of a split group: the unit that reached most of its top half metre (a
-    // wall between two parts is the facade of the part whose roof it rises to).
+    // Votes of every other region of a split group: the area of its top half metre that each
+    // unit reached first (a wall between two parts is the facade of the part whose roof it rises to).
     constexpr double kTopBand = 0.5;  // m
     std::unordered_map<uint64_t, double> votes;
     for (std::size_t f = 0; f < g.n; ++f) {
@@ -919,12 +919,11 @@ std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, 
     // Roof faces of the seeded units on a horizontal grid, for the faces of a segment that two
     // units reach (a facade shared by two attached buildings).
     constexpr double kCell = 0.5, kReachXY = 3.0, kTieXY = 0.25;  // m
-    const auto cell_key = [&](double x, double y) {
-      return (uint64_t(uint32_t(int32_t(std::floor(x / kCell)))) << 32) | uint32_t(int32_t(std::floor(y / kCell)));
-    };
+    const auto cell_of = [&](double v) { return int32_t(std::floor(v / kCell)); };
+    const auto cell_key = [](int32_t i, int32_t j) { return (uint64_t(uint32_t(i)) << 32) | uint32_t(j); };
     std::unordered_map<uint64_t, std::vector<uint32_t>> roof_cells;
     for (std::size_t f = 0; f < g.n; ++f)
-      if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) roof_cells[cell_key(g.cen[f].x, g.cen[f].y)].push_back(uint32_t(f));
+      if (group[f] >= 0 && seg[f] >= 0 && unit_of[std::size_t(seg[f])] >= 0) roof_cells[cell_key(cell_of(g.cen[f].x), cell_of(g.cen[f].y))].push_back(uint32_t(f));
     std::vector<uint8_t> contested(nr, 0);
     {
       std::vector<int32_t> first(nr, -1);
@@ -959,11 +958,11 @@ std::vector<int32_t> split_attached(const DualGraph& g, const SegmentParams& P, 
       if (!contested[r] || reach[f] < 0 || reach[f] == voted[r]) continue;
       double best_d = INFINITY, winner_d = INFINITY;  // squared
       int32_t best_u = -1;
-      const int32_t cx = int32_t(std::floor(g.cen[f].x / kCell)), cy = int32_t(std::floor(g.cen[f].y / kCell));
+      const int32_t cx = cell_of(g.cen[f].x), cy = cell_of(g.cen[f].y);
       const int32_t reach_cells = int32_t(std::ceil(kReachXY / kCell));
       for (int32_t i = cx - reach_cells; i <= cx + reach_cells; ++i)
         for (int32_t j = cy - reach_cells; j <= cy + reach_cells; ++j) {
-          const auto it = roof_cells.find((uint64_t(uint32_t(i)) << 32) | uint32_t(j));
+          const auto it = roof_cells.find(cell_key(i, j));
           if (it == roof_cells.end()) continue;
           for (uint32_t q : it->second) {
             if (group[q] != group[f]) continue;

@@ -305,13 +305,18 @@ TEST(EvalDistance, RejectsEmptyAndBadParameters) {
 
 TEST(EvalDistance, StatsNearestRankPercentile) {
   std::vector<double> v;
-  for (int i = 1; i <= 100; ++i) v.push_back(i);
+  for (int i = 100; i >= 1; --i) v.push_back(i);  // descending: the ranks must not depend on order
   const owt::DistanceStats s = owt::distance_stats(v);
+  EXPECT_DOUBLE_EQ(s.median, 50.0);
+  EXPECT_DOUBLE_EQ(s.p90, 90.0);
   EXPECT_DOUBLE_EQ(s.p95, 95.0);
   EXPECT_DOUBLE_EQ(s.max, 100.0);
   EXPECT_DOUBLE_EQ(s.mean, 50.5);
   EXPECT_NEAR(s.rms, std::sqrt(101.0 * 201.0 / 6.0), 1e-9);
   EXPECT_EQ(owt::distance_stats({}).samples, 0u);
+  const owt::DistanceStats one = owt::distance_stats({3.0});
+  EXPECT_DOUBLE_EQ(one.median, 3.0);
+  EXPECT_DOUBLE_EQ(one.p90, 3.0);
 }
 
 // -------------------------------------------------------------------------------- sampling

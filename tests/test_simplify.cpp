@@ -9,6 +9,8 @@
 #include <owt/remesh.hpp>
 #include <owt/simplify.hpp>
 
+#include "simplify/face_grid.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -453,6 +455,35 @@ TEST(Simplify, NoCollapseMakesASheetCrossItsNeighbour) {
   p.prevent_self_intersections = false;
   const TriangleSoup unchecked = owt::soup_from_mesh(owt::simplify(dense, p).mesh);
   EXPECT_GT(owt::count_self_intersecting_pairs(unchecked, 2), 0u);
+}
+
+TEST(Simplify, TriangleCrossingTestKnowsSharedCornersAndPlanes) {
+  using owt::simplify_detail::triangles_cross;
+  using T = std::array<owt::simplify_detail::Vec, 3>;
+  const double on = 1e-6;
+  const T a{{{0, 0, 0}, {2, 0, 0}, {0, 2, 0}}};
+  // b pierces a through its interior (one corner below, two above)
+  EXPECT_TRUE(triangles_cross(a, T{{{0.5, 0.5, -1}, {0.5, 0.5, 1}, {1.5, 1.5, 1}}}, {}, on));
+  // a pierces b: b is vertical and a's edge along x runs through it
+  EXPECT_TRUE(triangles_cross(a, T{{{1, -1, -1}, {1, 1, -1}, {1, 0, 1}}}, {}, on));
+  // b strictly above a's plane, and one corner a micrometre above it (within nothing)
+  EXPECT_FALSE(triangles_cross(a, T{{{0.5, 0.5, 0.1}, {1, 0.5, 1}, {0.5, 1, 1}}}, {}, on));
+  EXPECT_FALSE(triangles_cross(a, T{{{0.5, 0.5, 1e-5}, {1, 0.5, 1}, {0.5, 1, 1}}}, {}, on));
+  // the same corner within on_plane of a's interior: touching counts
+  EXPECT_TRUE(triangles_cross(a, T{{{0.5, 0.5, 1e-7}, {1, 0.5, 1}, {0.5, 1, 1}}}, {}, on));
+  // beside a, crossing its plane but not the triangle
+  EXPECT_FALSE(triangles_cross(a, T{{{3, 3, -1}, {3, 3, 1}, {4, 3, 1}}}, {}, on));
+  // coplanar overlap is not a crossing (documented limit)
+  EXPECT_FALSE(triangles_cross(a, T{{{0.5, 0.5, 0}, {1.5, 0.5, 0}, {0.5, 1.5, 0}}}, {}, on));
+  // one shared corner (a0 == b0): crossing when b's opposite edge passes through a
+  EXPECT_TRUE(triangles_cross(a, T{{{0, 0, 0}, {1, 0.5, -1}, {0.5, 1, 1}}}, {{0, 0}}, on));
+  EXPECT_FALSE(triangles_cross(a, T{{{0, 0, 0}, {1, 0.5, 1}, {0.5, 1, 1}}}, {{0, 0}}, on));
+  // two shared corners: a shared edge is never a crossing (the normal bound covers folds)
+  EXPECT_FALSE(triangles_cross(a, T{{{0, 0, 0}, {2, 0, 0}, {1, 0.5, -1}}}, {{0, 0}, {1, 1}}, on));
+  // a degenerate b (a segment) still pierces a; nothing passes through it
+  EXPECT_TRUE(triangles_cross(a, T{{{0.5, 0.5, -1}, {0.5, 0.5, 1}, {0.5, 0.5, 0.5}}}, {}, on));
+  EXPECT_FALSE(triangles_cross(T{{{0.5, 0.5, -1}, {0.5, 0.5, 1}, {0.5, 0.5, 0.5}}},
+                               T{{{5, 5, 5}, {6, 5, 5}, {5, 6, 5}}}, {}, on));
 }
 
 TEST(Simplify, RejectsBadParametersAndHandlesEmpty) {

@@ -23,7 +23,7 @@ struct DistanceParams {
 };
 
 struct DistanceStats {
-  double mean = 0, rms = 0, p95 = 0, max = 0;
+  double mean = 0, rms = 0, median = 0, p90 = 0, p95 = 0, max = 0;  ///< percentiles by nearest rank
   std::size_t samples = 0;
 };
 
@@ -44,7 +44,7 @@ std::vector<double> nearest_distances(const TriangleSoup& target, const std::vec
 /// Area-uniform deterministic sample points on a soup (for measures and tests).
 std::vector<Vec3> sample_surface(const TriangleSoup& soup, std::size_t count, uint64_t seed);
 
-/// Statistics of a set of distances (nearest rank p95; mean/rms/max). Empty input gives zeros.
+/// Statistics of a set of distances (nearest-rank median, p90, p95; mean/rms/max). Empty input gives zeros.
 DistanceStats distance_stats(std::vector<double> distances);
 
 }  // namespace owt

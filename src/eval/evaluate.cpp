@@ -22,7 +22,9 @@ namespace fs = std::filesystem;
 namespace {
 
 nlohmann::json stats_json(const DistanceStats& s) {
-  return {{"mean", json_number(s.mean)}, {"rms", json_number(s.rms)}, {"p95", json_number(s.p95)}, {"max", json_number(s.max)}, {"samples", s.samples}};
+  return {{"mean", json_number(s.mean)}, {"rms", json_number(s.rms)},       {"median", json_number(s.median)},
+          {"p90", json_number(s.p90)},   {"p95", json_number(s.p95)},       {"max", json_number(s.max)},
+          {"samples", s.samples}};
 }
 
 nlohmann::json distance_json(const SymmetricDistance& d, const std::string& a, const std::string& b) {

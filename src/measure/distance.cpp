@@ -173,11 +173,20 @@ DistanceStats distance_stats(std::vector<double> d) {
   s.mean = sum / n;
   s.rms = std::sqrt(sum2 / n);
   s.max = mx;
-  // Nearest-rank 95th percentile: the smallest value with at least 95 % of samples <= it.
-  std::size_t k = static_cast<std::size_t>(std::ceil(0.95 * n));
-  k = std::clamp<std::size_t>(k, 1, d.size()) - 1;
-  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(k), d.end());
-  s.p95 = d[k];
+  // Nearest-rank percentile q: the smallest value with at least q of the samples <= it.
+  // Ascending q, each nth_element over the part above the previous rank.
+  std::size_t lo = 0;
+  auto rank = [&](double q) {
+    std::size_t k = static_cast<std::size_t>(std::ceil(q * n));
+    k = std::clamp<std::size_t>(k, 1, d.size()) - 1;
+    k = std::max(k, lo);
+    std::nth_element(d.begin() + static_cast<std::ptrdiff_t>(lo), d.begin() + static_cast<std::ptrdiff_t>(k), d.end());
+    lo = k;
+    return d[k];
+  };
+  s.median = rank(0.5);
+  s.p90 = rank(0.9);
+  s.p95 = rank(0.95);
   return s;
 }
 

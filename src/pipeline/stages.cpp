@@ -193,10 +193,13 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
           for (std::size_t p = 0; p < m.polygons.size(); ++p)
             if (p >= m.polygon_types.size() || m.polygon_types[p] != SurfaceType::ground) triangulate_polygon(m.polygons[p], visible);
           SymmetricDistance d = symmetric_distance(visible.triangles.empty() ? m.solid : visible, own, dp);
-          b["distance_to_remeshed"] = {{"rms", d.a_to_b.rms}, {"p95", d.a_to_b.p95}, {"max", d.a_to_b.max}};
+          const auto stats = [](const DistanceStats& s) {
+            return nlohmann::json{{"median", s.median}, {"p90", s.p90}, {"rms", s.rms}, {"p95", s.p95}, {"max", s.max}};
+          };
+          b["distance_to_remeshed"] = stats(d.a_to_b);
           // The other way (remeshed surface of the building -> model): what the model misses.
           // Walls the capture never saw (occluded, cut by its edge) count only in the first.
-          b["distance_from_remeshed"] = {{"rms", d.b_to_a.rms}, {"p95", d.b_to_a.p95}, {"max", d.b_to_a.max}};
+          b["distance_from_remeshed"] = stats(d.b_to_a);
         }
         b["polygons"] = m.polygons.size();
         b["faces"] = m.solid.num_faces();

@@ -22,16 +22,31 @@ Vec cross(const Vec& u, const Vec& v) {
 }
 double dot(const Vec& u, const Vec& v) { return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]; }
 
-/// Whether segment pq passes through triangle t (touching included). An end closer to t's plane
-/// than `on_plane` counts as on it; a segment with both ends on the plane (coplanar, as every
-/// pair of faces in a planar region is) is not a crossing.
-bool segment_crosses(const Vec& p, const Vec& q, const std::array<Vec, 3>& t, double on_plane) {
-  const Vec n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
-  const double len = std::sqrt(dot(n, n));
-  if (!(len > 0)) return false;
-  double dp = dot(n, sub(p, t[0])) / len, dq = dot(n, sub(q, t[0])) / len;
-  if (std::abs(dp) <= on_plane) dp = 0;
-  if (std::abs(dq) <= on_plane) dq = 0;
+/// The plane of a triangle: its (unnormalised) normal n, |n| and a corner.
+struct Plane {
+  Vec n{}, o{};
+  double len = 0;
+};
+
+Plane plane_of(const std::array<Vec, 3>& t) {
+  Plane p;
+  p.n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+  p.len = std::sqrt(dot(p.n, p.n));
+  p.o = t[0];
+  return p;
+}
+
+/// Signed distance of x to the plane, 0 within `on_plane` of it.
+double side(const Plane& pl, const Vec& x, double on_plane) {
+  const double d = dot(pl.n, sub(x, pl.o)) / pl.len;
+  return std::abs(d) <= on_plane ? 0.0 : d;
+}
+
+/// Whether segment pq passes through triangle t (touching included), given the snapped signed
+/// distances dp, dq of p and q to t's plane (see side()): an end within `on_plane` of the plane
+/// counts as on it, and a segment with both ends on the plane (coplanar, as every pair of faces
+/// in a planar region is) is not a crossing.
+bool segment_crosses(const Vec& p, const Vec& q, double dp, double dq, const std::array<Vec, 3>& t) {
   if ((dp > 0 && dq > 0) || (dp < 0 && dq < 0) || (dp == 0 && dq == 0)) return false;
   // The line through p, q meets the triangle when it passes on the same side of all three edges.
   const double e0 = orient(p, q, t[0], t[1]), e1 = orient(p, q, t[1], t[2]), e2 = orient(p, q, t[2], t[0]);
@@ -93,14 +108,32 @@ void FaceGrid::remove(std::uint32_t f) {
 bool triangles_cross(const std::array<Vec, 3>& a, const std::array<Vec, 3>& b,
                      const std::vector<std::array<int, 2>>& shared, double on_plane) {
   if (shared.size() >= 2) return false;
+  // Each triangle's plane once, and every corner's snapped distance to the other's plane. A
+  // degenerate triangle has no plane: nothing passes through it (its edges are still tested).
+  const Plane pa = plane_of(a), pb = plane_of(b);
+  const bool has_a = pa.len > 0, has_b = pb.len > 0;
+  double da[3] = {0, 0, 0}, db[3] = {0, 0, 0};  // a's corners to b's plane, b's corners to a's plane
+  for (int k = 0; k < 3; ++k) {
+    if (has_b) da[k] = side(pb, a[k], on_plane);
+    if (has_a) db[k] = side(pa, b[k], on_plane);
+  }
   if (shared.size() == 1) {
     const int i = shared[0][0], j = shared[0][1];
-    return segment_crosses(a[(i + 1) % 3], a[(i + 2) % 3], b, on_plane) ||
-           segment_crosses(b[(j + 1) % 3], b[(j + 2) % 3], a, on_plane);
+    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3, j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+    return (has_b && segment_crosses(a[i1], a[i2], da[i1], da[i2], b)) ||
+           (has_a && segment_crosses(b[j1], b[j2], db[j1], db[j2], a));
   }
-  for (int k = 0; k < 3; ++k)
-    if (segment_crosses(a[k], a[(k + 1) % 3], b, on_plane) || segment_crosses(b[k], b[(k + 1) % 3], a, on_plane))
+  // One triangle strictly on one side of the other's plane: they do not meet.
+  const auto one_side = [](const double* d) {
+    return (d[0] > 0 && d[1] > 0 && d[2] > 0) || (d[0] < 0 && d[1] < 0 && d[2] < 0);
+  };
+  if (has_a && has_b && (one_side(da) || one_side(db))) return false;
+  for (int k = 0; k < 3; ++k) {
+    const int k1 = (k + 1) % 3;
+    if ((has_b && segment_crosses(a[k], a[k1], da[k], da[k1], b)) ||
+        (has_a && segment_crosses(b[k], b[k1], db[k], db[k1], a)))
       return true;
+  }
   return false;
 }
 

@@ -131,15 +131,19 @@ class LazyDecimater {
     m_.add_property(points_);
     m_.add_property(quadric_);
     m_.add_property(version_);
+    m_.add_property(ring_version_);
     m_.add_property(fail0_);
     m_.add_property(fail1_);
+    m_.add_property(fail_nonlocal_);
   }
   ~LazyDecimater() {
     m_.remove_property(points_);
     m_.remove_property(quadric_);
     m_.remove_property(version_);
+    m_.remove_property(ring_version_);
     m_.remove_property(fail0_);
     m_.remove_property(fail1_);
+    m_.remove_property(fail_nonlocal_);
   }
   Points& points(FH f) { return m_.property(points_, f); }
 
@@ -147,6 +151,7 @@ class LazyDecimater {
     for (auto v : m_.vertices()) {
       m_.property(quadric_, v).clear();
       m_.property(version_, v) = 0;
+      m_.property(ring_version_, v) = 0;
     }
     for (auto f : m_.faces()) {
       Point a, b, c;
@@ -158,7 +163,10 @@ class LazyDecimater {
       const Quadric q(n[0], n[1], n[2], -(n | a));
       for (auto v : m_.fv_range(f)) m_.property(quadric_, v) += q;
     }
-    for (auto h : m_.halfedges()) m_.property(fail0_, h) = m_.property(fail1_, h) = 0;
+    for (auto h : m_.halfedges()) {
+      m_.property(fail0_, h) = m_.property(fail1_, h) = 0;
+      m_.property(fail_nonlocal_, h) = false;
+    }
     if (p_.prevent_self_intersections) {
       // Cells of four times the bound: a dense face sits in one or two, a query box of a
       // collapse's new faces spans a few.
@@ -181,8 +189,11 @@ class LazyDecimater {
         collapse(ci);
         ++n_col_;
       } else {  // remember the refusal until either end changes, and offer v0's next candidate
-        m_.property(fail0_, h) = m_.property(version_, ci.v0) + 1;
-        m_.property(fail1_, h) = m_.property(version_, ci.v1) + 1;
+        const bool nonlocal = nonlocal_refusal_;
+        const auto& stamp = nonlocal ? version_ : ring_version_;
+        m_.property(fail0_, h) = m_.property(stamp, ci.v0) + 1;
+        m_.property(fail1_, h) = m_.property(stamp, ci.v1) + 1;
+        m_.property(fail_nonlocal_, h) = nonlocal;
         push_vertex(ci.v0);
       }
     }
@@ -257,9 +268,14 @@ class LazyDecimater {
     return !m_.status(v0).deleted() && m_.property(version_, v0) == e.ver0;
   }
 
+  /// Whether h was refused and nothing its verdict depends on has changed since. Every test but
+  /// two reads only v0's faces (their corners and carried points) and the links of v0 and v1,
+  /// so those refusals hold until the ring version of either end changes. The self-intersection
+  /// test reads faces outside the ring and the valence rule of legal() the valences of vl and
+  /// vr: those refusals hold until either end's version (any change next to it) changes.
   bool refused(HH h, VH v0, VH v1) const {
-    return m_.property(fail0_, h) == m_.property(version_, v0) + 1 &&
-           m_.property(fail1_, h) == m_.property(version_, v1) + 1;
+    const auto& stamp = m_.property(fail_nonlocal_, h) ? version_ : ring_version_;
+    return m_.property(fail0_, h) == m_.property(stamp, v0) + 1 && m_.property(fail1_, h) == m_.property(stamp, v1) + 1;
   }
 
   /// Pushes v's cheapest outgoing halfedge that was not refused at the current versions. A
@@ -295,12 +311,15 @@ class LazyDecimater {
   }
 
   /// Topology and feature rules of OpenMesh's BaseDecimaterT::is_collapse_legal.
-  bool legal(const CollapseInfo& ci) const {
+  bool legal(const CollapseInfo& ci) {
+    nonlocal_refusal_ = false;
     if (m_.status(ci.v0).locked()) return false;
     if (!m_.is_collapse_ok(ci.v0v1)) return false;
     if (ci.vl.is_valid() && ci.vr.is_valid() && m_.find_halfedge(ci.vl, ci.vr).is_valid() &&
-        m_.valence(ci.vl) == 3 && m_.valence(ci.vr) == 3)
+        m_.valence(ci.vl) == 3 && m_.valence(ci.vr) == 3) {
+      nonlocal_refusal_ = true;
       return false;
+    }
     if (m_.status(ci.v0).feature() && !m_.status(m_.edge_handle(ci.v0v1)).feature()) return false;
     if (m_.is_boundary(ci.v0)) {
       if (!m_.is_boundary(ci.v1)) return false;
@@ -312,6 +331,7 @@ class LazyDecimater {
 
   /// The hard bounds, on the faces around v0 as they would be with v0 moved to p1.
   bool bounds_ok(const CollapseInfo& ci) {
+    nonlocal_refusal_ = false;
     old_.clear();
     new_.clear();
     kept_.clear();
@@ -409,7 +429,10 @@ class LazyDecimater {
       }
     }
     // no new face crosses the rest of the surface (checked last: it is the dearest test)
-    if (grid_ && crosses_other_faces(ci)) return false;
+    if (grid_ && crosses_other_faces(ci)) {
+      nonlocal_refusal_ = true;
+      return false;
+    }
     return true;
   }
 
@@ -422,6 +445,8 @@ class LazyDecimater {
       Points().swap(p);
     }
     tmp_.push_back(ci.p0);
+    ring0_.clear();
+    for (auto v : m_.vv_range(ci.v0)) ring0_.push_back(v);
     m_.property(quadric_, ci.v1) += m_.property(quadric_, ci.v0);
     if (grid_) {  // the two faces of the edge go; the kept ones move (kept_ is from bounds_ok(ci))
       if (ci.fl.is_valid()) grid_->remove(uint32_t(ci.fl.idx()));
@@ -440,6 +465,7 @@ class LazyDecimater {
       face_points(m_, f, a, b, c);
       tri_.push_back({a, b, c});
     }
+    received_.assign(faces_.size(), 0);
     if (!faces_.empty())
       for (const Point& q : tmp_) {
         double best = INFINITY;
@@ -452,7 +478,15 @@ class LazyDecimater {
           }
         }
         m_.property(points_, faces_[bi]).push_back(q);
+        received_[bi] = 1;
       }
+    // Ring versions: v1 and v0's old neighbours have new faces or links; the corners of a face
+    // that received points have new carried points. Nothing else around v1 changed.
+    m_.property(ring_version_, ci.v1) = ++clock_;
+    for (VH v : ring0_) m_.property(ring_version_, v) = ++clock_;
+    for (std::size_t i = 0; i < faces_.size(); ++i)
+      if (received_[i])
+        for (auto v : m_.fv_range(faces_[i])) m_.property(ring_version_, v) = ++clock_;
     // every vertex whose faces changed gets a new version and a fresh candidate
     ++m_.property(version_, ci.v1);
     for (auto v : m_.vv_range(ci.v1)) ++m_.property(version_, v);
@@ -465,8 +499,18 @@ class LazyDecimater {
   double tol_, tol2_, rms2_ = 0, cos_normal_, cos_angle_;
   OpenMesh::FPropHandleT<Points> points_;
   OpenMesh::VPropHandleT<Quadric> quadric_;
+  /// Counts the changes around a vertex (its candidates' costs and crossings may change). A
+  /// collapse hands v0's halfedges to v1, so a stale entry can match v1's count by chance: one
+  /// extra check of a candidate, never a broken bound.
   OpenMesh::VPropHandleT<uint32_t> version_;
-  OpenMesh::HPropHandleT<uint32_t> fail0_, fail1_;  // versions + 1 of v0, v1 when h was refused
+  /// Set from clock_ when a vertex's faces, carried points or link change (see refused()). One
+  /// clock for all vertices: a refusal stored on a halfedge that a collapse hands to v1 never
+  /// matches v1's stamp by chance (else that candidate would not be checked again).
+  OpenMesh::VPropHandleT<uint32_t> ring_version_;
+  OpenMesh::HPropHandleT<uint32_t> fail0_, fail1_;  // stamps + 1 of v0, v1 when h was refused
+  OpenMesh::HPropHandleT<bool> fail_nonlocal_;      // refused by a test that reads beyond the ring
+  uint32_t clock_ = 0;                              // the stamps of ring_version_
+  bool nonlocal_refusal_ = false;                   // why the last legal() / bounds_ok() refused
   std::vector<Entry> heap_;
   std::size_t next_compact_ = SIZE_MAX;
  public:
@@ -475,6 +519,8 @@ class LazyDecimater {
   std::vector<std::array<Point, 3>> old_, new_, tri_;
   std::vector<std::array<VH, 3>> new_vh_;
   std::vector<FH> kept_, faces_;
+  std::vector<VH> ring0_;
+  std::vector<char> received_;
   std::vector<std::array<int, 2>> shared_;
   std::unique_ptr<simplify_detail::FaceGrid> grid_;
   Points tmp_;

@@ -10,6 +10,8 @@ PKGS=(build-essential cmake ninja-build ccache pkg-config
   python3 python3-numpy
   libopenscenegraph-dev openscenegraph chromium)
 if [ "${OWT_WITH_FUZZ:-0}" = 1 ]; then PKGS+=(clang libclang-rt-14-dev); fi
+# A one-node Slurm cluster for the site batch test (SiteSlurm.*, scripts/slurm_test_cluster.sh).
+if [ "${OWT_WITH_SLURM:-0}" = 1 ]; then PKGS+=(slurm-wlm munge); fi
 # Node.js + npm for Khronos' gltf-validator (scripts/validate-outputs.sh); keep an existing install.
 if ! command -v npm >/dev/null 2>&1; then PKGS+=(nodejs npm); fi
 missing=()

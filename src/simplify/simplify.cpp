@@ -715,10 +715,20 @@ BlockOut simplify_block(const TriangleSoup& in, const std::vector<uint32_t>& fl,
       }))
     return pass_through(in, fl, seed);
   BlockOut o;
-  Mesh m;
-  OpenMesh::VPropHandleT<int64_t> gid;
-  m.add_property(gid);
-  std::unordered_map<uint32_t, Mesh::VertexHandle> vmap;
+  // One mesh per thread, emptied for each block with its memory kept: building and freeing a
+  // fresh mesh per block made the kernel zero new pages for every block.
+  struct Scratch {
+    Mesh m;
+    OpenMesh::VPropHandleT<int64_t> gid;
+    std::unordered_map<uint32_t, Mesh::VertexHandle> vmap;
+    Scratch() { m.add_property(gid); }
+  };
+  thread_local Scratch scratch;
+  Mesh& m = scratch.m;
+  m.clean_keep_reservation();
+  const OpenMesh::VPropHandleT<int64_t> gid = scratch.gid;
+  auto& vmap = scratch.vmap;
+  vmap.clear();
   vmap.reserve(fl.size());
   // Each face starts at its corner of smallest quantised position: with the canonical face
   // order, the halfedge mesh (and so every tie of the greedy order) follows the geometry.
@@ -750,6 +760,9 @@ BlockOut simplify_block(const TriangleSoup& in, const std::vector<uint32_t>& fl,
   }
   if (!ok) return pass_through(in, fl, seed);
   request_status(m);
+  for (auto v : m.vertices()) m.status(v).set_bits(0);
+  for (auto e : m.edges()) m.status(e).set_bits(0);
+  for (auto f : m.faces()) m.status(f).set_bits(0);
   for (auto v : m.vertices())
     if (!may_move(uint32_t(m.property(gid, v)))) m.status(v).set_locked(true);
   o.creases = mark_creases(m, params.crease_angle_deg);

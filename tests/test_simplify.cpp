@@ -457,6 +457,30 @@ TEST(Simplify, NoCollapseMakesASheetCrossItsNeighbour) {
   EXPECT_GT(owt::count_self_intersecting_pairs(unchecked, 2), 0u);
 }
 
+TEST(Simplify, RmsPerBlockKeepsTheBoundsWithFewerFaces) {
+  // The same sample at 0.1 m, the RMS bound kept per ring (the default) and per block: per
+  // block must meet every bound of simplify_and_check and the sample's RMS target (a fifth of
+  // the bound) with clearly fewer faces.
+  const std::string prod = std::string(OWT_DATA_DIR) + "/samples/tiny-1/production";
+  if (!std::filesystem::exists(prod)) GTEST_SKIP() << "no sample at " << prod;
+  owt::IngestParams ip;
+  ip.threads = 2;
+  owt::RemeshParams rp;
+  rp.voxel_size = 0.1;
+  rp.threads = 2;
+  const TriangleSoup dense = owt::soup_from_mesh(owt::remesh(owt::read_input(prod, ip).soup, rp).mesh);
+  owt::SimplifyParams p;
+  p.voxel_size = rp.voxel_size;
+  p.threads = 2;
+  const std::size_t per_ring = owt::simplify(dense, p).faces_after;
+  p.rms_per_block = true;
+  Checked c = simplify_and_check(dense, p, "sample at 0.1 m, RMS per block");
+  EXPECT_LT(double(c.simple.triangles.size()), 0.8 * double(per_ring));
+  EXPECT_LE(c.d.a_to_b.rms, 0.2 * 0.5 * rp.voxel_size);  // dense -> simplified: what the budget bounds
+  EXPECT_LE(c.d.both.rms, 0.2 * 0.5 * rp.voxel_size);
+  EXPECT_NEAR(c.simple.area() / dense.area(), 1.0, 0.01);
+}
+
 TEST(Simplify, TriangleCrossingTestKnowsSharedCornersAndPlanes) {
   using owt::simplify_detail::triangles_cross;
   using T = std::array<owt::simplify_detail::Vec, 3>;

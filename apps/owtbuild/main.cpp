@@ -260,6 +260,8 @@ CLI::App* add_simplify_command(CLI::App& app, SimplifyFlags& f, CommonFlags& com
   cmd->add_option("--max-error", f.params.max_error,
                   "largest both-way distance to the input in metres (default: half the voxel, 0.025)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--rms-per-block", f.params.rms_per_block,
+                "keep the RMS bound over each block instead of each collapse (fewer faces; docs/simplify.md)");
   add_common(cmd, common);
   return cmd;
 }
@@ -342,6 +344,9 @@ CLI::App* add_run_command(CLI::App& app, RunFlags& f, CommonFlags& common) {
                   "simplification bound in metres, both ways (default: half the voxel)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--keep-dense", f.keep_dense, "also write the dense remesh as remeshed_dense.ply");
+  cmd->add_flag("--rms-per-block", f.simplify.rms_per_block,
+                "simplification's RMS bound over each block instead of each collapse (fewer faces; the "
+                "segmentation of real captures is tuned without it)");
   cmd->add_flag("--no-simplify", f.no_simplify, "run every stage on the dense remesh");
   add_segment_flags(cmd, f.segment);
   add_texture_flags(cmd, f.texture);

@@ -55,6 +55,11 @@ struct SimplifyParams {
   /// Refuse a collapse when one of the triangles it creates would cross another face of the
   /// surface (a hash grid of face boxes, cells of 4 * max_error; coplanar overlaps are not seen).
   bool prevent_self_intersections = true;
+  /// Where the RMS bound (a fifth of `max_error`) is kept: false = over the dense points of each
+  /// collapse's ring; true = over all the dense points of each block of each pass (a budget the
+  /// whole block shares). Per block gives 40-55 % fewer faces at the same RMS target, but the
+  /// segmentation of real captures is tuned on the per-ring result (docs/simplify.md).
+  bool rms_per_block = false;
   int threads = 0;  ///< 0 = all cores
 };
 

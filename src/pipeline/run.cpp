@@ -71,6 +71,7 @@ nlohmann::json run_parameters_json(const RunParams& p) {
             {"max_normal_change_deg", p.simplify.max_normal_change_deg},
             {"crease_angle_deg", p.simplify.crease_angle_deg},
             {"prevent_self_intersections", p.simplify.prevent_self_intersections},
+            {"rms_per_block", p.simplify.rms_per_block},
             {"keep_dense", p.keep_dense}}},
           {"segment",
            {{"bare_earth", p.bare_earth.empty() ? std::string("estimated") : p.bare_earth},

@@ -18,6 +18,7 @@ TriangleSoup simplify_stage(const TriangleSoup& dense, const SimplifyParams& par
   s.counts = {{"max_error", r.max_error},
               {"min_angle_deg", params.min_angle_deg},
               {"crease_angle_deg", params.crease_angle_deg},
+              {"rms_per_block", params.rms_per_block},
               {"faces_before", r.faces_before},
               {"faces_after", r.faces_after},
               {"vertices_before", r.vertices_before},

@@ -135,6 +135,7 @@ class LazyDecimater {
     m_.add_property(fail0_);
     m_.add_property(fail1_);
     m_.add_property(fail_nonlocal_);
+    m_.add_property(face_sum2_);
   }
   ~LazyDecimater() {
     m_.remove_property(points_);
@@ -144,6 +145,7 @@ class LazyDecimater {
     m_.remove_property(fail0_);
     m_.remove_property(fail1_);
     m_.remove_property(fail_nonlocal_);
+    m_.remove_property(face_sum2_);
   }
   Points& points(FH f) { return m_.property(points_, f); }
 
@@ -166,6 +168,27 @@ class LazyDecimater {
     for (auto h : m_.halfedges()) {
       m_.property(fail0_, h) = m_.property(fail1_, h) = 0;
       m_.property(fail_nonlocal_, h) = false;
+    }
+    // Per-block RMS bound (rms_per_block): the squared distances of all the dense points the
+    // block represents (carried points and the vertices that may still move) sum to at most
+    // rms2_ per point, or to what they summed to when the block started (a later pass's block
+    // may start above it; then no collapse may add to it).
+    block_rms_ = p_.rms_per_block;
+    {
+      std::size_t represented = 0;
+      block_sum_ = 0;
+      for (auto f : m_.faces()) {
+        Point a, b, c;
+        face_points(m_, f, a, b, c);
+        double s2 = 0;
+        for (const Point& q : m_.property(points_, f)) s2 += dist2_point_triangle(q, a, b, c);
+        m_.property(face_sum2_, f) = s2;
+        block_sum_ += s2;
+        represented += m_.property(points_, f).size();
+      }
+      for (auto v : m_.vertices())
+        if (!m_.status(v).locked()) ++represented;
+      block_cap_ = std::max(rms2_ * double(represented), block_sum_);
     }
     if (p_.prevent_self_intersections) {
       // Cells of four times the bound: a dense face sits in one or two, a query box of a
@@ -396,11 +419,16 @@ class LazyDecimater {
       }
       return false;
     };
-    // The sum only grows: once it exceeds the RMS budget of all the ring's points, the candidate
+    // The sum only grows: once it exceeds the RMS budget of all the ring's points (per ring) or
+    // what the block has left with the ring's present sum given back (per block), the candidate
     // is refused without measuring the rest (the RMS bound refuses most candidates late in a run).
     std::size_t n_points = 1;
-    for (auto f : m_.vf_range(ci.v0)) n_points += m_.property(points_, f).size();
-    const double budget = rms2_ * double(n_points);
+    double ring_sum = 0;
+    for (auto f : m_.vf_range(ci.v0)) {
+      n_points += m_.property(points_, f).size();
+      ring_sum += m_.property(face_sum2_, f);
+    }
+    const double budget = block_rms_ ? block_cap_ - (block_sum_ - ring_sum) : rms2_ * double(n_points);
     if (!near_new(ci.p0, 0)) return false;
     {
       std::size_t i = 0;
@@ -411,7 +439,7 @@ class LazyDecimater {
         if (!(f == ci.fl || f == ci.fr)) ++i;
       }
     }
-    if (sum2 > rms2_ * double(count)) return false;
+    if (!block_rms_ && sum2 > rms2_ * double(count)) return false;
     // simplified -> current surface: the centroid and edge midpoints of every new face within
     // half the bound of the faces they replace (no face spans a gap, a notch or a fold). Half,
     // because the current surface itself is only near the dense one: the steps add up.
@@ -443,6 +471,8 @@ class LazyDecimater {
       Points& p = m_.property(points_, f);
       tmp_.insert(tmp_.end(), p.begin(), p.end());
       Points().swap(p);
+      block_sum_ -= m_.property(face_sum2_, f);
+      m_.property(face_sum2_, f) = 0;
     }
     tmp_.push_back(ci.p0);
     ring0_.clear();
@@ -478,6 +508,8 @@ class LazyDecimater {
           }
         }
         m_.property(points_, faces_[bi]).push_back(q);
+        m_.property(face_sum2_, faces_[bi]) += best;
+        block_sum_ += best;
         received_[bi] = 1;
       }
     // Ring versions: v1 and v0's old neighbours have new faces or links; the corners of a face
@@ -510,6 +542,9 @@ class LazyDecimater {
   OpenMesh::HPropHandleT<uint32_t> fail0_, fail1_;  // stamps + 1 of v0, v1 when h was refused
   OpenMesh::HPropHandleT<bool> fail_nonlocal_;      // refused by a test that reads beyond the ring
   uint32_t clock_ = 0;                              // the stamps of ring_version_
+  OpenMesh::FPropHandleT<double> face_sum2_;  // squared distances of a face's points to it
+  double block_sum_ = 0, block_cap_ = 0;       // their sum over the block, and its bound
+  bool block_rms_ = false;                     // SimplifyParams::rms_per_block
   bool nonlocal_refusal_ = false;                   // why the last legal() / bounds_ok() refused
   std::vector<Entry> heap_;
   std::size_t next_compact_ = SIZE_MAX;

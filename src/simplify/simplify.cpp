@@ -174,7 +174,7 @@ class LazyDecimater {
     // rms2_ per point, or to what they summed to when the block started (a later pass's block
     // may start above it; then no collapse may add to it).
     block_rms_ = p_.rms_per_block;
-    {
+    if (block_rms_) {
       std::size_t represented = 0;
       block_sum_ = 0;
       for (auto f : m_.faces()) {
@@ -295,7 +295,10 @@ class LazyDecimater {
   /// two reads only v0's faces (their corners and carried points) and the links of v0 and v1,
   /// so those refusals hold until the ring version of either end changes. The self-intersection
   /// test reads faces outside the ring and the valence rule of legal() the valences of vl and
-  /// vr: those refusals hold until either end's version (any change next to it) changes.
+  /// vr: those refusals hold until either end's version (any change next to it) changes. With
+  /// rms_per_block the RMS test also reads the block's sum, which grows as collapses go on
+  /// (points rarely find nearer faces): its refusals are kept like the ring ones, which at worst
+  /// leaves a collapse untried, never a bound broken.
   bool refused(HH h, VH v0, VH v1) const {
     const auto& stamp = m_.property(fail_nonlocal_, h) ? version_ : ring_version_;
     return m_.property(fail0_, h) == m_.property(stamp, v0) + 1 && m_.property(fail1_, h) == m_.property(stamp, v1) + 1;

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <random>
 
 namespace {
@@ -457,27 +458,38 @@ TEST(Simplify, NoCollapseMakesASheetCrossItsNeighbour) {
   EXPECT_GT(owt::count_self_intersecting_pairs(unchecked, 2), 0u);
 }
 
+/// The bundled sample remeshed at kSampleVoxel, computed once for the tests that use it; null
+/// when the sample is not there.
+constexpr double kSampleVoxel = 0.1;
+const TriangleSoup* sample_dense() {
+  static const std::unique_ptr<TriangleSoup> dense = [] {
+    const std::string prod = std::string(OWT_DATA_DIR) + "/samples/tiny-1/production";
+    if (!std::filesystem::exists(prod)) return std::unique_ptr<TriangleSoup>();
+    owt::IngestParams ip;
+    ip.threads = 2;
+    owt::RemeshParams rp;
+    rp.voxel_size = kSampleVoxel;
+    rp.threads = 2;
+    return std::make_unique<TriangleSoup>(owt::soup_from_mesh(owt::remesh(owt::read_input(prod, ip).soup, rp).mesh));
+  }();
+  return dense.get();
+}
+
 TEST(Simplify, RmsPerBlockKeepsTheBoundsWithFewerFaces) {
   // The same sample at 0.1 m, the RMS bound kept per ring (the default) and per block: per
   // block must meet every bound of simplify_and_check and the sample's RMS target (a fifth of
   // the bound) with clearly fewer faces.
-  const std::string prod = std::string(OWT_DATA_DIR) + "/samples/tiny-1/production";
-  if (!std::filesystem::exists(prod)) GTEST_SKIP() << "no sample at " << prod;
-  owt::IngestParams ip;
-  ip.threads = 2;
-  owt::RemeshParams rp;
-  rp.voxel_size = 0.1;
-  rp.threads = 2;
-  const TriangleSoup dense = owt::soup_from_mesh(owt::remesh(owt::read_input(prod, ip).soup, rp).mesh);
+  if (!sample_dense()) GTEST_SKIP() << "no sample in " << OWT_DATA_DIR;
+  const TriangleSoup& dense = *sample_dense();
   owt::SimplifyParams p;
-  p.voxel_size = rp.voxel_size;
+  p.voxel_size = kSampleVoxel;
   p.threads = 2;
   const std::size_t per_ring = owt::simplify(dense, p).faces_after;
   p.rms_per_block = true;
   Checked c = simplify_and_check(dense, p, "sample at 0.1 m, RMS per block");
   EXPECT_LT(double(c.simple.triangles.size()), 0.8 * double(per_ring));
-  EXPECT_LE(c.d.a_to_b.rms, 0.2 * 0.5 * rp.voxel_size);  // dense -> simplified: what the budget bounds
-  EXPECT_LE(c.d.both.rms, 0.2 * 0.5 * rp.voxel_size);
+  EXPECT_LE(c.d.a_to_b.rms, 0.2 * 0.5 * kSampleVoxel);  // dense -> simplified: what the budget bounds
+  EXPECT_LE(c.d.both.rms, 0.2 * 0.5 * kSampleVoxel);
   EXPECT_NEAR(c.simple.area() / dense.area(), 1.0, 0.01);
 }
 
@@ -531,21 +543,14 @@ TEST(Simplify, RejectsBadParametersAndHandlesEmpty) {
 }
 
 TEST(Simplify, SampleAtCoarseVoxelMeetsTheBounds) {
-  const std::string prod = std::string(OWT_DATA_DIR) + "/samples/tiny-1/production";
-  if (!std::filesystem::exists(prod)) GTEST_SKIP() << "no sample at " << prod;
-  owt::IngestParams ip;
-  ip.threads = 2;
-  const owt::Ingested in = owt::read_input(prod, ip);
-  owt::RemeshParams rp;
-  rp.voxel_size = 0.1;
-  rp.threads = 2;
-  const TriangleSoup dense = owt::soup_from_mesh(owt::remesh(in.soup, rp).mesh);
+  if (!sample_dense()) GTEST_SKIP() << "no sample in " << OWT_DATA_DIR;
+  const TriangleSoup& dense = *sample_dense();
   owt::SimplifyParams p;
-  p.voxel_size = rp.voxel_size;
+  p.voxel_size = kSampleVoxel;
   p.threads = 2;
   Checked c = simplify_and_check(dense, p, "sample at 0.1 m");
   EXPECT_LT(c.simple.triangles.size(), dense.triangles.size() / 8);
-  EXPECT_LE(c.d.both.rms, 0.2 * 0.5 * rp.voxel_size);  // the sample target: RMS <= 5 mm at a 25 mm bound
+  EXPECT_LE(c.d.both.rms, 0.2 * 0.5 * kSampleVoxel);  // the sample target: RMS <= 5 mm at a 25 mm bound
   EXPECT_NEAR(c.simple.area() / dense.area(), 1.0, 0.01);
 }
 

@@ -1192,9 +1192,8 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
                                            ? faces_near_outer_boundary(soup, P.capture_edge_margin)
                                            : std::vector<uint8_t>(n, 0);
   t0 = Clock::now();
-  std::size_t split_first = 0;
   find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld, &S.tanks, &S.vegetation,
-                 &split_first);
+                 nullptr);  // split instances are counted in the final pass below
   rebuild_regions(g, seg, regions);
   S.seconds_instances = since(t0);
 

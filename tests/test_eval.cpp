@@ -180,6 +180,36 @@ TEST(EvalDistance, ParallelUnitSquaresAreOneTenthApart) {
   EXPECT_EQ(d.both.samples, 800u);
 }
 
+TEST(EvalDistance, NearbyFacesAreAllThatCountAndNeverFartherThanASubset) {
+  // A unit square model; the capture holds a square 0.3 m above it (its own faces, say) and
+  // one 0.1 m below it but 1.5 m to the side (a wall the segmentation gave to the ground,
+  // only partly under the model), and a square 0.05 m above it but 10 m away.
+  TriangleSoup model, own, capture;
+  add_quad(model, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});
+  add_quad(own, {0, 0, 0.3}, {1, 0, 0.3}, {1, 1, 0.3}, {0, 1, 0.3});
+  capture = own;
+  add_quad(capture, {0.5, 0, -0.1}, {2.5, 0, -0.1}, {2.5, 1, -0.1}, {0.5, 1, -0.1});
+  add_quad(capture, {10, 0, 0.05}, {11, 0, 0.05}, {11, 1, 0.05}, {10, 1, 0.05});
+  const owt::DistanceStats to_own = owt::symmetric_distance(model, own, dense()).a_to_b;
+  expect_all(to_own, 0.3, 1e-9);
+  // Margin 2: the far square is left out; half the model is 0.1 from the side square.
+  const owt::DistanceStats near = owt::distance_to_nearby_faces(owt::surface_samples(model, dense()), capture, 2.0, dense());
+  EXPECT_EQ(near.samples, to_own.samples);
+  EXPECT_NEAR(near.max, 0.3, 1e-9);
+  EXPECT_NEAR(near.p90, 0.3, 1e-9);
+  EXPECT_LT(near.rms, to_own.rms);
+  EXPECT_GT(near.rms, 0.1);
+  // Margin 20: the far square is in, but farther than both others (never nearer than 0.05).
+  const owt::DistanceStats all = owt::distance_to_nearby_faces(owt::surface_samples(model, dense()), capture, 20.0, dense());
+  EXPECT_NEAR(all.rms, near.rms, 1e-12);
+  // No face within the margin: every sample is unreachable.
+  TriangleSoup far;
+  add_quad(far, {10, 0, 0}, {11, 0, 0}, {11, 1, 0}, {10, 1, 0});
+  EXPECT_TRUE(std::isinf(owt::distance_to_nearby_faces(owt::surface_samples(model, dense()), far, 1.0, dense()).median));
+  EXPECT_THROW(owt::distance_to_nearby_faces(owt::surface_samples(model, dense()), capture, -1.0, dense()), owt::UsageError);
+  EXPECT_THROW(owt::surface_samples(TriangleSoup{}, dense()), owt::UsageError);
+}
+
 TEST(EvalDistance, SameSquareIsZero) {
   TriangleSoup a;
   add_quad(a, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});

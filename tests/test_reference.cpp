@@ -281,6 +281,14 @@ TEST(Reference, ChongqingCourtyardWingsAreSeparateBuildings) {
     EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.7) << b.dump();
   }
   EXPECT_EQ(instances.size(), 4u);
+  // D's roof overhangs its walls by 0.5-0.9 m: its footprint edges move in to the walls the
+  // capture saw (LodParams::wall_snap). Measured in this crop: model -> source median 0.20 m
+  // (0.33 m with the walls at the eave line).
+  ASSERT_TRUE(by_id["D"].contains("model_to_source")) << by_id["D"].dump();
+  EXPECT_LE(by_id["D"]["model_to_source"]["median"].get<double>(), 0.25) << by_id["D"].dump();
+  // A's ridge runs at the height of a 0.4 m jog of its outline; the jog's line must not drop
+  // the ridge from the partition (one roof plane over both slopes: p90 0.46 m). Measured 0.08 m.
+  EXPECT_LE(by_id["A"]["source_to_model"]["p90"].get<double>(), 0.2) << by_id["A"].dump();
   // No model overlaps its neighbour: the downward (ground) faces of the models, rasterised on a
   // 0.2 m grid, cover no cell twice (beyond a cell's worth of rounding along shared walls).
   constexpr double kCell = 0.2;

@@ -13,6 +13,7 @@
 
 #include "lod/footprint.hpp"
 #include "lod/roof_partition.hpp"
+#include "lod/wall_snap.hpp"
 
 #include <gtest/gtest.h>
 
@@ -200,6 +201,94 @@ TEST(RoofDriven, RegularizeCutsCornersThatLandFarFromTheOutline) {
   EXPECT_LE(farthest(reg), prm.max_corner_distance);
   EXPECT_TRUE(owt::lod_detail::ring_is_simple(reg));
   EXPECT_NEAR(owt::lod_detail::ring_area(reg), owt::lod_detail::ring_area(raw), 0.25 * owt::lod_detail::ring_area(raw));
+}
+
+namespace {
+/// Samples of a vertical wall along x = const (or y = const when `along_x`) from `a` to `b` at
+/// 0.25 m steps, z from z0 to z1 at 0.5 m steps, each 0.125 m², facing `n`.
+void add_wall(std::vector<owt::lod_detail::WallSample>& w, P2 a, P2 b, double z0, double z1, P2 n) {
+  const double len = owt::lod_detail::norm2(b - a);
+  for (double t = 0.125; t < len; t += 0.25)
+    for (double z = z0; z <= z1 + 1e-9; z += 0.5) {
+      owt::lod_detail::WallSample s;
+      s.c = a + (t / len) * (b - a);
+      s.z = z;
+      s.area = 0.125;
+      s.n = n;
+      s.floor = 0;
+      w.push_back(s);
+    }
+}
+double edge_offset(const Ring2& r, std::size_t i, P2 probe_dir) {
+  // The edge i's line position along probe_dir (both corners agree for axis-aligned edges).
+  return 0.5 * (owt::lod_detail::dot2(r[i], probe_dir) + owt::lod_detail::dot2(r[(i + 1) % r.size()], probe_dir));
+}
+}  // namespace
+
+// A 10 x 10 m building whose traced outline follows eaves 0.8 m outside its walls. The capture
+// saw the west, south and east walls (from 0.5 to 5 m, under a 6 m eave), not the north one;
+// on the north side there are a stair head's wall above the eave, a neighbour's wall 0.3 m out
+// facing into the building, a small patch 0.4 m in, and a wall 2.5 m in: none of them moves
+// the north edge. The three seen edges move onto their walls.
+TEST(RoofDriven, WallSnapMovesEdgesOntoTheWallsUnderTheEaves) {
+  using owt::lod_detail::WallSample;
+  const Ring2 fp{{-0.8, -0.8}, {10.8, -0.8}, {10.8, 10.8}, {-0.8, 10.8}};  // edges: south, east, north, west
+  std::vector<WallSample> w;
+  add_wall(w, {0, 0}, {0, 10}, 0.5, 5, {-1, 0});
+  add_wall(w, {0, 0}, {10, 0}, 0.5, 5, {0, -1});
+  add_wall(w, {10, 0}, {10, 10}, 0.5, 5, {1, 0});
+  add_wall(w, {3, 9.6}, {6, 9.6}, 6.5, 8, {0, 1});      // stair head, above the eave
+  add_wall(w, {0, 11.1}, {10, 11.1}, 0.5, 5, {0, -1});  // neighbour facing in
+  add_wall(w, {4, 10.4}, {5, 10.4}, 1, 2, {0, 1});      // 0.5 m²: too little
+  add_wall(w, {0, 8.3}, {10, 8.3}, 0.5, 5, {0, 1});     // 2.5 m in: too far
+  const std::vector<double> eave(4, 6.0);
+  owt::lod_detail::WallSnapParams prm;
+  int moved = -1;
+  const Ring2 r = owt::lod_detail::snap_outline_to_walls(fp, w, eave, prm, &moved);
+  ASSERT_EQ(r.size(), 4u);
+  EXPECT_EQ(moved, 3);
+  EXPECT_NEAR(edge_offset(r, 0, {0, 1}), 0.0, 1e-9);   // south at y = 0
+  EXPECT_NEAR(edge_offset(r, 1, {1, 0}), 10.0, 1e-9);  // east at x = 10
+  EXPECT_NEAR(edge_offset(r, 2, {0, 1}), 10.8, 1e-9);  // north unmoved
+  EXPECT_NEAR(edge_offset(r, 3, {1, 0}), 0.0, 1e-9);   // west at x = 0
+  EXPECT_NEAR(owt::lod_detail::ring_area(r), 10.0 * 10.8, 1e-6);
+  // Without an eave height for an edge, or with walls under the floor margin only, nothing moves.
+  std::vector<double> no_eave(4, NAN);
+  EXPECT_EQ(owt::lod_detail::snap_outline_to_walls(fp, w, no_eave, prm, &moved).size(), 4u);
+  EXPECT_EQ(moved, 0);
+  std::vector<WallSample> low;
+  add_wall(low, {0, 0}, {0, 10}, 0.0, 0.2, {-1, 0});
+  owt::lod_detail::snap_outline_to_walls(fp, low, eave, prm, &moved);
+  EXPECT_EQ(moved, 0);
+  // A wall farther out than max_outward is not taken either.
+  std::vector<WallSample> out;
+  add_wall(out, {0, -1.5}, {10, -1.5}, 0.5, 5, {0, -1});
+  owt::lod_detail::snap_outline_to_walls(fp, out, eave, prm, &moved);
+  EXPECT_EQ(moved, 0);
+}
+
+// An edge whose move would make the ring cross itself keeps its line; the others still move.
+TEST(RoofDriven, WallSnapKeepsTheRingSimple) {
+  using owt::lod_detail::WallSample;
+  // A U shape with a 1 m notch between its arms. Walls seen 0.4 and 0.6 m out of the arms'
+  // inner edges would make the arms overlap: the first (longest-first order) moves, the second
+  // is refused. The west outer wall, seen 0.4 m in, moves.
+  const Ring2 fp{{0, 0}, {9, 0}, {9, 8}, {5, 8}, {5, 2}, {4, 2}, {4, 8}, {0, 8}};
+  std::vector<WallSample> w;
+  add_wall(w, {4.4, 2.5}, {4.4, 7.5}, 0.5, 5, {-1, 0});  // east arm's inner wall, facing west
+  add_wall(w, {4.6, 2.5}, {4.6, 7.5}, 0.5, 5, {1, 0});   // west arm's inner wall, facing east
+  add_wall(w, {0.4, 0}, {0.4, 8}, 0.5, 5, {-1, 0});      // west outer wall
+  const std::vector<double> eave(fp.size(), 6.0);
+  owt::lod_detail::WallSnapParams prm;
+  prm.max_outward = 1.0;
+  int moved = 0;
+  const Ring2 r = owt::lod_detail::snap_outline_to_walls(fp, w, eave, prm, &moved);
+  ASSERT_EQ(r.size(), fp.size());
+  EXPECT_TRUE(owt::lod_detail::ring_is_simple(r));
+  EXPECT_EQ(moved, 2);
+  EXPECT_NEAR(edge_offset(r, 7, {1, 0}), 0.4, 1e-9);  // west outer edge moved in
+  const bool east_arm = std::abs(edge_offset(r, 3, {1, 0}) - 4.4) < 1e-9, west_arm = std::abs(edge_offset(r, 5, {1, 0}) - 4.6) < 1e-9;
+  EXPECT_NE(east_arm, west_arm);
 }
 
 TEST(RoofDriven, TraceOutlineOfAnLShape) {

@@ -322,7 +322,7 @@ int texture_command(const TextureCommandFlags& f, const CommonFlags& common) {
 struct RunFlags {
   std::string input, output, aoi, plan, formats = "all";
   int tile = -1;
-  bool overwrite = false, keep_dense = false, no_simplify = false;
+  bool overwrite = false, keep_dense = false, no_simplify = false, no_wall_snap = false;
   CLI::Option* output_option = nullptr;
   RemeshFlags remesh;
   owt::SimplifyParams simplify;
@@ -348,6 +348,8 @@ CLI::App* add_run_command(CLI::App& app, RunFlags& f, CommonFlags& common) {
                 "simplification's RMS bound over each block instead of each collapse (fewer faces; the "
                 "segmentation of real captures is tuned without it)");
   cmd->add_flag("--no-simplify", f.no_simplify, "run every stage on the dense remesh");
+  cmd->add_flag("--no-wall-snap", f.no_wall_snap,
+                "keep roof-driven walls at the eave line instead of moving them to the walls the capture saw");
   add_segment_flags(cmd, f.segment);
   add_texture_flags(cmd, f.texture);
   add_common(cmd, common);
@@ -366,6 +368,7 @@ int run_tile_command(const RunFlags& f, const CommonFlags& common) {
   rp.bare_earth = f.segment.bare_earth;
   rp.segment = segment_params(f.segment, common);
   rp.texture = texture_params(f.texture, common);
+  rp.lod.wall_snap = !f.no_wall_snap;
   rp.threads = common.threads;
   const owt::SitePlan plan = owt::read_plan(f.plan);
   const std::string site_dir = std::filesystem::path(f.plan).parent_path().string();
@@ -391,6 +394,7 @@ int run_command(const RunFlags& f, const CommonFlags& common) {
   rp.segment = segment_params(f.segment, common);
   rp.texture = texture_params(f.texture, common);
   rp.formats = owt::parse_formats(f.formats);
+  rp.lod.wall_snap = !f.no_wall_snap;
   rp.threads = common.threads;
   rp.overwrite = f.overwrite;
   const owt::RunOutcome outcome = owt::run_pipeline(rp);

@@ -41,6 +41,17 @@ SymmetricDistance symmetric_distance(const TriangleSoup& a, const TriangleSoup& 
 std::vector<double> nearest_distances(const TriangleSoup& target, const std::vector<Vec3>& points,
                                       std::size_t tile_faces = 1000000, int threads = 0);
 
+/// The area-uniform samples symmetric_distance takes on its first surface (params.samples_per_m2,
+/// max_samples, seed). Throws UsageError on a surface without area.
+std::vector<Vec3> surface_samples(const TriangleSoup& soup, const DistanceParams& params = {});
+
+/// Distance from each of `points` to the nearest face of `capture` among those whose bounding
+/// box meets the points' box grown by `margin` (m) on every side: "is there captured surface
+/// where the model puts one". With no such face every distance is +inf. Throws UsageError on a
+/// negative margin.
+DistanceStats distance_to_nearby_faces(const std::vector<Vec3>& points, const TriangleSoup& capture, double margin,
+                                       const DistanceParams& params = {});
+
 /// Area-uniform deterministic sample points on a soup (for measures and tests).
 std::vector<Vec3> sample_surface(const TriangleSoup& soup, std::size_t count, uint64_t seed);
 

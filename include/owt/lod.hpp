@@ -71,6 +71,14 @@ struct LodParams {
   double parallel_angle_deg = 8;      ///< consecutive outline edges closer than this in direction are parallel (merged or jogged)
   double min_edge_length = 1.0;       ///< outline edges and jogs shorter than this (m) are dropped
   double roof_min_plane_area = 1.0;   ///< roof / wall segments smaller than this (m²) give no plane or line
+  /// Footprint edges move to the walls the capture saw under the eaves (docs/lod.md, "Walls at
+  /// the observed wall planes"): at most wall_snap_max_inward (m) in, wall_snap_max_outward
+  /// out, when at least wall_snap_min_area (m²) of vertical surface of any label faces out
+  /// through the edge at one offset.
+  bool wall_snap = true;
+  double wall_snap_max_inward = 1.5;
+  double wall_snap_max_outward = 0.5;
+  double wall_snap_min_area = 2.0;
   /// Roof segments steeper than this (degrees from horizontal) are no roof plane: a retaining
   /// wall, an embankment or a tank's shell that the segmentation calls roof (|n.z| above its
   /// wall_max_nz) extends far outside the building's height range when intersected.
@@ -130,6 +138,7 @@ struct BuildingModel {
   std::vector<SurfaceType> polygon_types;   ///< one per polygon
   TriangleSoup solid;          ///< triangulated polygons, shared corners (closed 2-manifold)
   double volume = 0;           ///< m³
+  int walls_moved = 0;         ///< roof-driven: footprint edges moved to observed walls (LodParams::wall_snap)
 };
 
 /// Checks a model (closed, 2-manifold, no self-intersections, planar polygons, positive volume)

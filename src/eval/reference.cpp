@@ -219,7 +219,9 @@ ReferenceComparison compare_with_reference(const std::vector<ReferenceBuilding>&
 
 namespace {
 
+/// Median of the finite values (NaN when there are none).
 double median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
@@ -273,7 +275,7 @@ nlohmann::json evaluate_against_reference(const std::string& run_dir, const std:
   nlohmann::json list = nlohmann::json::array();
   std::map<std::string, int> counts_all, counts_whole;
   int whole = 0, whole_ok = 0, cut = 0, cut_partial = 0;
-  std::vector<double> rms_to, rms_from, p95_to, median_to, p90_to;
+  std::vector<double> rms_to, rms_from, p95_to, median_to, p90_to, median_own, p90_own;
   for (std::size_t r = 0; r < reference.size(); ++r) {
     const ReferenceBuilding& rb = reference[r];
     const ReferenceBuildingMatch& m = cmp.buildings[r];
@@ -299,18 +301,23 @@ nlohmann::json evaluate_against_reference(const std::string& run_dir, const std:
         const std::string status = string_member(mo, "status");
         jb["status"] = status;
         jb["method"] = string_member(mo, "method");
-        if (mo.contains("distance_to_remeshed")) jb["model_to_source"] = mo["distance_to_remeshed"];
+        // Model -> source: to every remeshed face near the model (walls the segmentation gave
+        // to the ground count as captured); model -> own faces: to the faces labelled as it.
+        if (mo.contains("distance_to_capture")) jb["model_to_source"] = mo["distance_to_capture"];
+        if (mo.contains("distance_to_remeshed")) jb["model_to_own_faces"] = mo["distance_to_remeshed"];
         if (mo.contains("distance_from_remeshed")) jb["source_to_model"] = mo["distance_from_remeshed"];
         if (m.match == ReferenceMatch::found && rb.whole && status == "ok") {
           ++whole_ok;
           const auto get = [&](const char* key, const char* stat) {
             return mo.contains(key) && mo[key].contains(stat) && mo[key][stat].is_number() ? mo[key][stat].get<double>() : NAN;
           };
-          rms_to.push_back(get("distance_to_remeshed", "rms"));
+          rms_to.push_back(get("distance_to_capture", "rms"));
           rms_from.push_back(get("distance_from_remeshed", "rms"));
-          p95_to.push_back(get("distance_to_remeshed", "p95"));
-          median_to.push_back(get("distance_to_remeshed", "median"));
-          p90_to.push_back(get("distance_to_remeshed", "p90"));
+          p95_to.push_back(get("distance_to_capture", "p95"));
+          median_to.push_back(get("distance_to_capture", "median"));
+          p90_to.push_back(get("distance_to_capture", "p90"));
+          median_own.push_back(get("distance_to_remeshed", "median"));
+          p90_own.push_back(get("distance_to_remeshed", "p90"));
         }
         if (m.match == ReferenceMatch::found && !rb.whole && status == "partial") ++cut_partial;
       }
@@ -344,6 +351,8 @@ nlohmann::json evaluate_against_reference(const std::string& run_dir, const std:
       {"median_model_to_source_p95", json_number(med_p95)},
       {"median_model_to_source_median", json_number(med_median)},
       {"median_model_to_source_p90", json_number(med_p90)},
+      {"median_model_to_own_faces_median", json_number(median(median_own))},
+      {"median_model_to_own_faces_p90", json_number(median(p90_own))},
       {"instances_not_in_reference", not_in_reference},
       {"targets",
        {{"whole_ok_share_at_least_0.9", std::isfinite(ok_share) && ok_share >= 0.9},

@@ -16,6 +16,7 @@
 #include "lod/region_cycles.hpp"
 #include "lod/roof_driven.hpp"
 #include "lod/roof_partition.hpp"
+#include "lod/wall_snap.hpp"
 
 #include <Eigen/Dense>
 
@@ -643,6 +644,9 @@ void check_lod_params(const LodParams& p) {
   need(p.ground_quantile >= 0 && p.ground_quantile <= 1, "ground_quantile", "in [0, 1]", p.ground_quantile);
   need(p.vertical_wall_deg >= 0, "vertical_wall_deg", ">= 0", p.vertical_wall_deg);
   need(p.footprint_cell > 0, "footprint_cell", "> 0", p.footprint_cell);
+  need(p.wall_snap_max_inward >= 0, "wall_snap_max_inward", ">= 0", p.wall_snap_max_inward);
+  need(p.wall_snap_max_outward >= 0, "wall_snap_max_outward", ">= 0", p.wall_snap_max_outward);
+  need(p.wall_snap_min_area > 0, "wall_snap_min_area", "> 0", p.wall_snap_min_area);
   need(p.footprint_closing >= 0, "footprint_closing", ">= 0", p.footprint_closing);
   need(p.outline_tolerance >= 0, "outline_tolerance", ">= 0", p.outline_tolerance);
   need(p.min_edge_length > 0, "min_edge_length", "> 0", p.min_edge_length);
@@ -849,7 +853,8 @@ class FootprintCache {
   explicit FootprintCache(const LodContext& cx)
       : cx_(cx), bbox_(std::size_t(std::max(cx.nb, 0)), {INFINITY, INFINITY, -INFINITY, -INFINITY}),
         rasters_(std::size_t(std::max(cx.nb, 0))), footprints_(std::size_t(std::max(cx.nb, 0))),
-        thetas_(std::size_t(std::max(cx.nb, 0)), 0.0), have_fp_(std::size_t(std::max(cx.nb, 0)), 0) {
+        thetas_(std::size_t(std::max(cx.nb, 0)), 0.0), have_fp_(std::size_t(std::max(cx.nb, 0)), 0),
+        walls_moved_(std::size_t(std::max(cx.nb, 0)), 0) {
     for (int b = 0; b < cx.nb; ++b)
       for (uint32_t f : cx.faces[b])
         for (int k = 0; k < 3; ++k) {
@@ -886,18 +891,108 @@ class FootprintCache {
       w.push_back(a);
     }
     footprints_[b] = lod_detail::building_footprint(rasters_[b], ang, w, cx_.params, &thetas_[b]);
+    if (cx_.params.wall_snap && footprints_[b].size() >= 3) footprints_[b] = snap_to_walls(b, footprints_[b]);
     return footprints_[b];
   }
+  /// Edges of building b's footprint moved by the wall snap.
+  int walls_moved(int b) const { return walls_moved_[b]; }
   const lod_detail::BuildingRaster& raster(int b) const { return rasters_[b]; }
   double theta(int b) const { return thetas_[b]; }
 
  private:
+  static constexpr double kWallCell = 2.0;  // bucket size (m) of the vertical-surface index
+
+  /// Vertical faces (|n.z| <= 0.25) of the whole surface, of any label, bucketed in XY; made
+  /// on first use. Each keeps its building (-1: none).
+  void index_walls() {
+    if (walls_indexed_) return;
+    walls_indexed_ = true;
+    const TriangleSoup& soup = cx_.soup;
+    const BareEarth& earth = cx_.seg.bare_earth;
+    for (std::size_t f = 0; f < soup.num_faces(); ++f) {
+      const Vec3 a = soup.corner(f, 0), b = soup.corner(f, 1), c = soup.corner(f, 2);
+      const Vec3 nn = cross(b - a, c - a);
+      const double len = norm(nn);
+      if (!(len > 0) || std::abs(nn.z) > 0.25 * len) continue;
+      const double h = std::hypot(nn.x, nn.y);
+      lod_detail::WallSample w;
+      const Vec3 m = (a + b + c) / 3.0;
+      w.c = {m.x, m.y};
+      w.z = m.z;
+      w.area = 0.5 * len;
+      w.n = {nn.x / h, nn.y / h};
+      w.floor = earth.empty() ? -INFINITY : earth.height(m.x, m.y);
+      wall_building_.push_back(f < cx_.fbuild.size() ? cx_.fbuild[f] : -1);
+      wall_bucket_[bucket_key(w.c)].push_back(uint32_t(walls_.size()));
+      walls_.push_back(w);
+    }
+  }
+  static uint64_t bucket_key(lod_detail::P2 p) {
+    return hash_detail::edge_key(int(std::floor(p.x / kWallCell)), int(std::floor(p.y / kWallCell)));
+  }
+
+  /// Footprint `fp` of building b with its edges moved to the observed walls (wall_snap.hpp):
+  /// the vertical surface near it that is not another building's, and per edge the eave height
+  /// (a low quantile of the raster's top half a metre inside the edge).
+  lod_detail::Ring2 snap_to_walls(int b, const lod_detail::Ring2& fp) {
+    index_walls();
+    const LodParams& prm = cx_.params;
+    const double reach = std::max(prm.wall_snap_max_inward, prm.wall_snap_max_outward) + kWallCell;
+    double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    for (const auto& q : fp) {
+      x0 = std::min(x0, q.x); y0 = std::min(y0, q.y);
+      x1 = std::max(x1, q.x); y1 = std::max(y1, q.y);
+    }
+    std::vector<lod_detail::WallSample> near;
+    for (int i = int(std::floor((x0 - reach) / kWallCell)); i <= int(std::floor((x1 + reach) / kWallCell)); ++i)
+      for (int j = int(std::floor((y0 - reach) / kWallCell)); j <= int(std::floor((y1 + reach) / kWallCell)); ++j) {
+        auto it = wall_bucket_.find(hash_detail::edge_key(i, j));
+        if (it == wall_bucket_.end()) continue;
+        for (uint32_t k : it->second)
+          if (wall_building_[k] < 0 || wall_building_[k] == b) near.push_back(walls_[k]);
+      }
+    const lod_detail::BuildingRaster& R = rasters_[b];
+    const lod_detail::Grid& g = R.grid;
+    std::vector<double> eave(fp.size(), NAN);
+    for (std::size_t e = 0; e < fp.size(); ++e) {
+      const lod_detail::P2 a = fp[e], d = fp[(e + 1) % fp.size()] - a;
+      const double len = lod_detail::norm2(d);
+      if (!(len > 0)) continue;
+      const lod_detail::P2 u = (1.0 / len) * d, in{-u.y, u.x};
+      std::vector<double> zs;
+      for (double t = 0.5 * g.cell; t < len; t += g.cell) {
+        const lod_detail::P2 q = a + t * u + 0.5 * in;
+        const int i = int(std::floor((q.x - g.x0) / g.cell)), j = int(std::floor((q.y - g.y0) / g.cell));
+        if (i < 0 || j < 0 || i >= g.nx || j >= g.ny) continue;
+        const float z = R.top[std::size_t(j) * std::size_t(g.nx) + std::size_t(i)];
+        if (std::isfinite(z)) zs.push_back(z);
+      }
+      if (zs.empty()) continue;
+      std::sort(zs.begin(), zs.end());
+      eave[e] = zs[std::size_t(0.2 * double(zs.size() - 1))];
+    }
+    lod_detail::WallSnapParams wp;
+    wp.max_inward = prm.wall_snap_max_inward;
+    wp.max_outward = prm.wall_snap_max_outward;
+    wp.min_area = prm.wall_snap_min_area;
+    wp.min_edge_length = prm.min_edge_length;
+    int moved = 0;
+    lod_detail::Ring2 r = lod_detail::snap_outline_to_walls(fp, near, eave, wp, &moved);
+    walls_moved_[b] = moved;
+    return r;
+  }
+
   const LodContext& cx_;
   std::vector<std::array<double, 4>> bbox_;
   std::vector<lod_detail::BuildingRaster> rasters_;
   std::vector<lod_detail::Ring2> footprints_;
   std::vector<double> thetas_;
   std::vector<char> have_fp_;
+  bool walls_indexed_ = false;
+  std::vector<lod_detail::WallSample> walls_;
+  std::vector<int32_t> wall_building_;
+  std::unordered_map<uint64_t, std::vector<uint32_t>> wall_bucket_;
+  std::vector<int> walls_moved_;
 };
 
 /// The roof-driven model of building b into `rd`; fills in ground_z when it is not finite yet
@@ -939,6 +1034,7 @@ std::string roof_driven_attempt(const LodContext& cx, FootprintCache& fpc, int b
     } else {
       rerr = lod_detail::roof_driven_model(cx.soup, cx.faces[b], cx.fseg, cx.planes, R, fp, fpc.theta(b), ground_z,
                                            params, rd);
+      rd.walls_moved = fpc.walls_moved(b);
       if (rerr.empty()) rerr = validate_model(rd, params);
     }
   } catch (const std::exception& e) {

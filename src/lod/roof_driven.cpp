@@ -253,6 +253,22 @@ std::string roof_supports(const TriangleSoup& soup, const BuildingRaster& R, con
 /// The partition lines of the footprint (at most max_lines): wall traces, intersections of
 /// roof planes whose supports come near them, and the regularised outlines of the supports;
 /// lines close to an earlier one or to a footprint edge are dropped.
+/// Length of the part of the line through p along unit d that lies inside ring r.
+double chord_length(const Ring2& r, P2 p, P2 d) {
+  std::vector<double> ts;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    const P2 a = r[i], b = r[(i + 1) % r.size()];
+    const double sa = cross2(d, a - p), sb = cross2(d, b - p);
+    if ((sa > 0) == (sb > 0) || sa == sb) continue;  // half-open: a vertex on the line counts once
+    const P2 x = a + (sa / (sa - sb)) * (b - a);
+    ts.push_back(dot2(x - p, d));
+  }
+  std::sort(ts.begin(), ts.end());
+  double len = 0;
+  for (std::size_t k = 0; k + 1 < ts.size(); k += 2) len += ts[k + 1] - ts[k];
+  return len;
+}
+
 std::vector<Line2> partition_lines(const TriangleSoup& soup, const std::vector<uint32_t>& faces,
                                    const std::vector<int32_t>& fseg, const std::vector<Plane>& planes,
                                    const std::vector<Candidate>& cand, const Grid& g, const Ring2& footprint,
@@ -274,13 +290,19 @@ std::vector<Line2> partition_lines(const TriangleSoup& soup, const std::vector<u
       if (std::abs(o.a * L.a + o.b * L.b) < cos_dup) continue;
       if (std::abs(o.a * p.x + o.b * p.y + o.c) < prm.line_merge_distance) return;
     }
+    // A footprint edge along the line makes it redundant only when it spans at least half of
+    // the line's chord through the footprint: a short jog of the outline at a ridge's height
+    // must not drop the ridge.
+    double chord = -1;
     for (std::size_t i = 0; i < footprint.size(); ++i) {
       const P2 a = footprint[i], b = footprint[(i + 1) % footprint.size()];
       const P2 e = b - a;
       const double el = norm2(e);
       if (!(el > 0)) continue;
       if (std::abs(cross2(e, d)) / el > std::sin(prm.line_merge_angle_deg * M_PI / 180)) continue;
-      if (std::abs(cross2(e, p - a)) / el < prm.line_merge_distance) return;
+      if (std::abs(cross2(e, p - a)) / el >= prm.line_merge_distance) continue;
+      if (chord < 0) chord = chord_length(footprint, p, d);
+      if (el >= 0.5 * chord) return;
     }
     lines.push_back(L);
     line_mid.push_back(p);

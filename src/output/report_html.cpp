@@ -180,7 +180,15 @@ std::string report_html(const json& report, const std::vector<BuildingPictures>&
         << "</td></tr>"
         << "<tr><td>distance to remeshed rms</td><td class=\"n\">" << num(field(d, "rms"), "%.3f") << " m</td>"
         << "<td>p95 / max</td><td class=\"n\">" << num(field(d, "p95"), "%.3f") << " / " << num(field(d, "max"), "%.3f")
-        << " m</td></tr></table>\n";
+        << " m</td></tr>";
+      const json& c = field(b, "distance_to_capture");
+      if (c.is_object())
+        h << "<tr><td>to the capture median</td><td class=\"n\">" << num(field(c, "median"), "%.3f") << " m</td>"
+          << "<td>p90 / hidden</td><td class=\"n\">" << num(field(c, "p90"), "%.3f") << " m / "
+          << (field(c, "hidden_share").is_number() ? num(field(c, "hidden_share").get<double>() * 100, "%.0f") + " %" : "–")
+          << "</td></tr>";
+      h << "<tr><td>walls moved to the capture</td><td class=\"n\">" << num(field(b, "walls_moved"), "%.0f")
+        << "</td><td></td><td></td></tr></table>\n";
       const BuildingPictures* pics = nullptr;
       for (const BuildingPictures& p : pictures)
         if (p.id == id) pics = &p;

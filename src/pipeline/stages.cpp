@@ -153,6 +153,39 @@ std::size_t plane_atlas_stage(const Surface& surface, const Source& source,
   return written;
 }
 
+namespace {
+/// Faces of `capture` farther than this (m) from a model's box do not count as its capture.
+constexpr double kCaptureMargin = 2.0;
+
+/// Model samples below this (m) under the bare earth, or this close to another model, are hidden.
+constexpr double kHiddenDepth = 0.3, kSharedDistance = 0.1;
+
+/// Per sample of model `m`: 1 when it lies more than kHiddenDepth under `earth` (when given) or
+/// within kSharedDistance of another model of `models` (a wall shared with a neighbour).
+std::vector<char> hidden_samples(const std::vector<Vec3>& pts, const BuildingModel& m,
+                                 const std::vector<BuildingModel>& models, const BareEarth& earth) {
+  std::vector<char> hidden(pts.size(), 0);
+  if (!earth.empty())
+    for (std::size_t i = 0; i < pts.size(); ++i) hidden[i] = pts[i].z < earth.height(pts[i].x, pts[i].y) - kHiddenDepth;
+  const Box3 box = m.solid.bbox();
+  TriangleSoup neighbours;
+  for (const BuildingModel& o : models) {
+    if (o.id == m.id || o.solid.triangles.empty()) continue;
+    const Box3 ob = o.solid.bbox();
+    if (ob.min.x > box.max.x + 1 || ob.max.x < box.min.x - 1 || ob.min.y > box.max.y + 1 || ob.max.y < box.min.y - 1)
+      continue;
+    const uint32_t base = uint32_t(neighbours.positions.size());
+    neighbours.positions.insert(neighbours.positions.end(), o.solid.positions.begin(), o.solid.positions.end());
+    for (const Tri& t : o.solid.triangles) neighbours.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  }
+  if (!neighbours.triangles.empty()) {
+    const std::vector<double> d = nearest_distances(neighbours, pts);
+    for (std::size_t i = 0; i < pts.size(); ++i) hidden[i] = hidden[i] || d[i] < kSharedDistance;
+  }
+  return hidden;
+}
+}  // namespace
+
 LodStageResult lod_stage(const Surface& surface, const Source& source,
                          const Georef& georef, const LodParams& params,
                          const TextureParams& texture, const std::string& extras_json,
@@ -173,7 +206,7 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
   TextureParams model_texture = texture;
   if (!(model_texture.ray_distance > 0)) model_texture.ray_distance = params.texture_ray_distance;
   nlohmann::json buildings = nlohmann::json::array();
-  std::size_t polygons = 0;
+  std::size_t polygons = 0, walls_moved = 0;
   for (BuildingModel& m : res.models) {
     nlohmann::json b = {{"id", m.id}, {"status", to_string(m.status)}, {"method", to_string(m.method)}, {"reason", m.reason}};
     if (m.status != ModelStatus::failed) {
@@ -200,7 +233,23 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
           // The other way (remeshed surface of the building -> model): what the model misses.
           // Walls the capture never saw (occluded, cut by its edge) count only in the first.
           b["distance_from_remeshed"] = stats(d.b_to_a);
+          // Model -> capture: from the model's visible samples to every remeshed face near it,
+          // whatever its label (the segmentation's labels are judged elsewhere; here only "does
+          // the capture have a surface where the model shows one"). Hidden, and not counted:
+          // samples under the bare earth (walls extruded to the lowest terrain point of a
+          // footprint on a slope) and samples on another model (a shared wall).
+          const std::vector<Vec3> pts = surface_samples(visible.triangles.empty() ? m.solid : visible, dp);
+          const std::vector<char> hidden = hidden_samples(pts, m, res.models, seg.bare_earth);
+          std::vector<Vec3> shown;
+          for (std::size_t i = 0; i < pts.size(); ++i)
+            if (!hidden[i]) shown.push_back(pts[i]);
+          nlohmann::json cap = shown.empty() ? nlohmann::json::object()
+                                             : stats(distance_to_nearby_faces(shown, mesh, kCaptureMargin, dp));
+          cap["hidden_share"] = pts.empty() ? 0.0 : double(pts.size() - shown.size()) / double(pts.size());
+          b["distance_to_capture"] = cap;
         }
+        b["walls_moved"] = m.walls_moved;
+        walls_moved += std::size_t(m.walls_moved);
         b["polygons"] = m.polygons.size();
         b["faces"] = m.solid.num_faces();
         b["volume_m3"] = m.volume;
@@ -224,7 +273,7 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
   write_cityjson(out("buildings.city.json"), res.models, georef);
   for (const std::string& w : timer.report().warnings) log_warning(w);
   timer.report().counts = {{"buildings", res.models.size()}, {"ok", res.ok}, {"partial", res.partial}, {"fallback", res.fallback},
-                           {"failed", res.failed}, {"polygons", polygons}};
+                           {"failed", res.failed}, {"polygons", polygons}, {"walls_moved", walls_moved}};
   report.extra["buildings"] = buildings;
   report.stages.push_back(timer.finish());
   log_info("lod: " + std::to_string(res.ok) + " ok, " + std::to_string(res.partial) + " partial, " +

@@ -824,3 +824,32 @@ TEST(Lod, SimplifiedSampleAtTheDefaultsIsStitched) {
             << " polygons, Hausdorff " << d.both.max << " m, rms " << d.both.rms << " m\n";
   EXPECT_LT(d.both.max, 0.035);
 }
+
+// Two 1 m cubes side by side (footprint prisms), the terrain at 0.5 m: samples more than 0.3 m
+// under it and samples on the face the cubes share are hidden, the rest are not.
+TEST(Lod, HiddenModelSamplesAreBuriedOrShared) {
+  owt::BuildingModel a = owt::footprint_prism({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}}, 0, 1);
+  owt::BuildingModel b = owt::footprint_prism({{1, 0, 0}, {2, 0, 0}, {2, 1, 0}, {1, 1, 0}}, 0, 1);
+  ASSERT_FALSE(a.solid.triangles.empty());
+  ASSERT_FALSE(b.solid.triangles.empty());
+  a.id = 0;
+  b.id = 1;
+  owt::BareEarth earth;
+  earth.x0 = -5;
+  earth.y0 = -5;
+  earth.cell = 1;
+  earth.nx = earth.ny = 12;
+  earth.z.assign(144, 0.5f);
+  const std::vector<Vec3> pts{{0.5, 0.5, 1.0},    // roof
+                              {0.0, 0.5, 0.1},    // west wall, 0.4 m under the terrain
+                              {0.0, 0.5, 0.25},   // west wall, 0.25 m under it: shown
+                              {1.0, 0.5, 0.6},    // the face shared with b
+                              {0.5, 0.0, 0.6},    // south wall
+                              {0.95, 0.0, 0.6}};  // south wall 5 cm from b's corner edge: on b
+  const std::vector<owt::BuildingModel> models{a, b};
+  const std::vector<char> h = owt::hidden_model_samples(pts, a, models, earth);
+  EXPECT_EQ(h, (std::vector<char>{0, 1, 0, 1, 0, 1}));
+  // Without a bare earth only the shared samples are hidden; alone, nothing is.
+  EXPECT_EQ(owt::hidden_model_samples(pts, a, models, owt::BareEarth{}), (std::vector<char>{0, 0, 0, 1, 0, 1}));
+  EXPECT_EQ(owt::hidden_model_samples(pts, a, {a}, owt::BareEarth{}), (std::vector<char>(6, 0)));
+}

@@ -4,6 +4,7 @@
 /// squares), the polygons triangulated into a closed solid and validated; a building whose solid
 /// fails gets a footprint prism. See docs/lod.md.
 #include <owt/diagnose.hpp>
+#include <owt/distance.hpp>
 #include <owt/error.hpp>
 #include <owt/lod.hpp>
 #include <owt/outer_boundary.hpp>
@@ -854,7 +855,7 @@ class FootprintCache {
       : cx_(cx), bbox_(std::size_t(std::max(cx.nb, 0)), {INFINITY, INFINITY, -INFINITY, -INFINITY}),
         rasters_(std::size_t(std::max(cx.nb, 0))), footprints_(std::size_t(std::max(cx.nb, 0))),
         thetas_(std::size_t(std::max(cx.nb, 0)), 0.0), have_fp_(std::size_t(std::max(cx.nb, 0)), 0),
-        walls_moved_(std::size_t(std::max(cx.nb, 0)), 0) {
+        walls_moved_(std::size_t(std::max(cx.nb, 0)), 0), unsnapped_(std::size_t(std::max(cx.nb, 0))) {
     for (int b = 0; b < cx.nb; ++b)
       for (uint32_t f : cx.faces[b])
         for (int k = 0; k < 3; ++k) {
@@ -891,8 +892,19 @@ class FootprintCache {
       w.push_back(a);
     }
     footprints_[b] = lod_detail::building_footprint(rasters_[b], ang, w, cx_.params, &thetas_[b]);
-    if (cx_.params.wall_snap && footprints_[b].size() >= 3) footprints_[b] = snap_to_walls(b, footprints_[b]);
+    if (cx_.params.wall_snap && footprints_[b].size() >= 3) {
+      unsnapped_[b] = footprints_[b];
+      footprints_[b] = snap_to_walls(b, footprints_[b]);
+    }
     return footprints_[b];
+  }
+  /// Makes building b's footprint the one before the wall snap (when its model failed with the
+  /// snapped one); later buildings then subtract that one. False when the snap moved nothing.
+  bool unsnap(int b) {
+    if (walls_moved_[b] == 0 || unsnapped_[b].size() < 3) return false;
+    footprints_[b] = unsnapped_[b];
+    walls_moved_[b] = 0;
+    return true;
   }
   /// Edges of building b's footprint moved by the wall snap.
   int walls_moved(int b) const { return walls_moved_[b]; }
@@ -993,6 +1005,7 @@ class FootprintCache {
   std::vector<int32_t> wall_building_;
   std::unordered_map<uint64_t, std::vector<uint32_t>> wall_bucket_;
   std::vector<int> walls_moved_;
+  std::vector<lod_detail::Ring2> unsnapped_;
 };
 
 /// The roof-driven model of building b into `rd`; fills in ground_z when it is not finite yet
@@ -1028,14 +1041,27 @@ std::string roof_driven_attempt(const LodContext& cx, FootprintCache& fpc, int b
         const auto& o = fpc.footprint_of(c);
         if (o.size() >= 3) earlier.push_back(o);
       }
-    if (!earlier.empty() && fp.size() >= 3) fp = lod_detail::subtract_rings(fp, earlier);
-    if (fp.size() < 3) {
-      rerr = "no footprint";
-    } else {
-      rerr = lod_detail::roof_driven_model(cx.soup, cx.faces[b], cx.fseg, cx.planes, R, fp, fpc.theta(b), ground_z,
-                                           params, rd);
-      rd.walls_moved = fpc.walls_moved(b);
-      if (rerr.empty()) rerr = validate_model(rd, params);
+    const auto model_over = [&](lod_detail::Ring2 f, BuildingModel& out) -> std::string {
+      if (!earlier.empty() && f.size() >= 3) f = lod_detail::subtract_rings(f, earlier);
+      if (f.size() < 3) return "no footprint";
+      std::string err = lod_detail::roof_driven_model(cx.soup, cx.faces[b], cx.fseg, cx.planes, R, f, fpc.theta(b),
+                                                      ground_z, params, out);
+      out.walls_moved = fpc.walls_moved(b);
+      return err.empty() ? validate_model(out, params) : err;
+    };
+    rerr = model_over(fp, rd);
+    // The snap moved walls out of what the roof planes can reach (a corner out of the box): the
+    // footprint before it, which later buildings then subtract.
+    if (!rerr.empty() && fpc.unsnap(b)) {
+      BuildingModel again;
+      again.id = rd.id;
+      const std::string err = model_over(fpc.footprint_of(b), again);
+      if (err.empty()) {
+        rd = std::move(again);
+        rerr.clear();
+      } else {
+        rerr += " (and without the wall snap: " + err + ")";
+      }
     }
   } catch (const std::exception& e) {
     rerr = e.what();
@@ -1161,5 +1187,31 @@ std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmenta
   return out;
 }
 
-}  // namespace owt
+std::vector<char> hidden_model_samples(const std::vector<Vec3>& points, const BuildingModel& m,
+                                       const std::vector<BuildingModel>& models, const BareEarth& earth, double depth,
+                                       double shared) {
+  std::vector<char> hidden(points.size(), 0);
+  if (!earth.empty())
+    for (std::size_t i = 0; i < points.size(); ++i)
+      hidden[i] = points[i].z < earth.height(points[i].x, points[i].y) - depth;
+  Box3 box;
+  for (const Vec3& p : points) box.extend(p);
+  TriangleSoup neighbours;
+  for (const BuildingModel& o : models) {
+    if (o.id == m.id || o.solid.triangles.empty()) continue;
+    const Box3 ob = o.solid.bbox();
+    if (ob.min.x > box.max.x + shared || ob.max.x < box.min.x - shared || ob.min.y > box.max.y + shared ||
+        ob.max.y < box.min.y - shared || ob.min.z > box.max.z + shared || ob.max.z < box.min.z - shared)
+      continue;
+    const uint32_t base = uint32_t(neighbours.positions.size());
+    neighbours.positions.insert(neighbours.positions.end(), o.solid.positions.begin(), o.solid.positions.end());
+    for (const Tri& t : o.solid.triangles) neighbours.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  }
+  if (!neighbours.triangles.empty()) {
+    const std::vector<double> d = nearest_distances(neighbours, points);
+    for (std::size_t i = 0; i < points.size(); ++i) hidden[i] = hidden[i] || d[i] < shared;
+  }
+  return hidden;
+}
 
+}  // namespace owt

@@ -157,33 +157,6 @@ namespace {
 /// Faces of `capture` farther than this (m) from a model's box do not count as its capture.
 constexpr double kCaptureMargin = 2.0;
 
-/// Model samples below this (m) under the bare earth, or this close to another model, are hidden.
-constexpr double kHiddenDepth = 0.3, kSharedDistance = 0.1;
-
-/// Per sample of model `m`: 1 when it lies more than kHiddenDepth under `earth` (when given) or
-/// within kSharedDistance of another model of `models` (a wall shared with a neighbour).
-std::vector<char> hidden_samples(const std::vector<Vec3>& pts, const BuildingModel& m,
-                                 const std::vector<BuildingModel>& models, const BareEarth& earth) {
-  std::vector<char> hidden(pts.size(), 0);
-  if (!earth.empty())
-    for (std::size_t i = 0; i < pts.size(); ++i) hidden[i] = pts[i].z < earth.height(pts[i].x, pts[i].y) - kHiddenDepth;
-  const Box3 box = m.solid.bbox();
-  TriangleSoup neighbours;
-  for (const BuildingModel& o : models) {
-    if (o.id == m.id || o.solid.triangles.empty()) continue;
-    const Box3 ob = o.solid.bbox();
-    if (ob.min.x > box.max.x + 1 || ob.max.x < box.min.x - 1 || ob.min.y > box.max.y + 1 || ob.max.y < box.min.y - 1)
-      continue;
-    const uint32_t base = uint32_t(neighbours.positions.size());
-    neighbours.positions.insert(neighbours.positions.end(), o.solid.positions.begin(), o.solid.positions.end());
-    for (const Tri& t : o.solid.triangles) neighbours.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
-  }
-  if (!neighbours.triangles.empty()) {
-    const std::vector<double> d = nearest_distances(neighbours, pts);
-    for (std::size_t i = 0; i < pts.size(); ++i) hidden[i] = hidden[i] || d[i] < kSharedDistance;
-  }
-  return hidden;
-}
 }  // namespace
 
 LodStageResult lod_stage(const Surface& surface, const Source& source,
@@ -239,7 +212,7 @@ LodStageResult lod_stage(const Surface& surface, const Source& source,
           // samples under the bare earth (walls extruded to the lowest terrain point of a
           // footprint on a slope) and samples on another model (a shared wall).
           const std::vector<Vec3> pts = surface_samples(visible.triangles.empty() ? m.solid : visible, dp);
-          const std::vector<char> hidden = hidden_samples(pts, m, res.models, seg.bare_earth);
+          const std::vector<char> hidden = hidden_model_samples(pts, m, res.models, seg.bare_earth);
           std::vector<Vec3> shown;
           for (std::size_t i = 0; i < pts.size(); ++i)
             if (!hidden[i]) shown.push_back(pts[i]);

@@ -291,6 +291,30 @@ TEST(RoofDriven, WallSnapKeepsTheRingSimple) {
   EXPECT_NE(east_arm, west_arm);
 }
 
+// A long edge whose neighbour is a short connecting edge 14 degrees off its line (a cut corner):
+// moving the long edge 0.8 m in would slide their corner 3.3 m along the connector, so the
+// corner moves straight across the long edge and the connector turns about its far end.
+TEST(RoofDriven, WallSnapTurnsAShortConnectorInsteadOfSlidingAlongIt) {
+  using owt::lod_detail::WallSample;
+  const double c14 = std::cos(14 * M_PI / 180), s14 = std::sin(14 * M_PI / 180);
+  const P2 far{20 + 3.7 * c14, 3.7 * s14};
+  const Ring2 fp{{0, 0}, {20, 0}, far, {far.x, 10}, {0, 10}};
+  std::vector<WallSample> w;
+  add_wall(w, {1, 0.8}, {19, 0.8}, 0.5, 5, {0, -1});
+  const std::vector<double> eave(fp.size(), 6.0);
+  int moved = 0;
+  const Ring2 r = owt::lod_detail::snap_outline_to_walls(fp, w, eave, owt::lod_detail::WallSnapParams{}, &moved);
+  ASSERT_EQ(r.size(), fp.size());
+  EXPECT_EQ(moved, 1);
+  EXPECT_NEAR(r[0].x, 0, 1e-9);
+  EXPECT_NEAR(r[0].y, 0.8, 1e-9);
+  EXPECT_NEAR(r[1].x, 20, 1e-9);
+  EXPECT_NEAR(r[1].y, 0.8, 1e-9);
+  EXPECT_NEAR(r[2].x, far.x, 1e-9);  // the connector's far end stays
+  EXPECT_NEAR(r[2].y, far.y, 1e-9);
+  EXPECT_TRUE(owt::lod_detail::ring_is_simple(r));
+}
+
 TEST(RoofDriven, TraceOutlineOfAnLShape) {
   owt::lod_detail::Grid g;
   g.cell = 0.25;

@@ -66,12 +66,12 @@ Ring2 snap_outline_to_walls(const Ring2& fp, const std::vector<WallSample>& wall
   if (moved) *moved = 0;
   const std::size_t n = fp.size();
   if (n < 3 || eave_z.size() != n) return fp;
-  std::vector<double> shift(n, 0.0);
+  std::vector<double> shift(n, 0.0), len(n, 0.0);
   std::vector<P2> dir(n), out(n);
   for (std::size_t i = 0; i < n; ++i) {
     const P2 a = fp[i], b = fp[(i + 1) % n];
-    const double len = norm2(b - a);
-    dir[i] = len > 0 ? (1.0 / len) * (b - a) : P2{1, 0};
+    len[i] = norm2(b - a);
+    dir[i] = len[i] > 0 ? (1.0 / len[i]) * (b - a) : P2{1, 0};
     out[i] = {dir[i].y, -dir[i].x};
     shift[i] = edge_shift(a, b, walls, eave_z[i], p);
   }
@@ -87,11 +87,26 @@ Ring2 snap_outline_to_walls(const Ring2& fp, const std::vector<WallSample>& wall
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t h = (i + n - 1) % n;
       if (sh[h] == 0 && sh[i] == 0) { r[i] = fp[i]; continue; }
+      // A moved edge meeting an unmoved edge less than half its length (often the connecting
+      // edge of a cut corner) at a shallow angle: the corner moves across the moved edge only,
+      // and the short edge turns about its other end.
+      const std::size_t moved_edge = sh[i] != 0 ? i : h, still = moved_edge == i ? h : i;
+      const bool can_turn = sh[still] == 0 && len[still] < 0.5 * len[moved_edge];
+      const P2 across = fp[i] + sh[moved_edge] * out[moved_edge];
       const bool parallel = std::abs(cross2(dir[h], dir[i])) < sin_parallel;
-      if (parallel && std::abs(sh[h] - sh[i]) > 1e-9) return false;
       P2 c = fp[i] + sh[i] * out[i];
-      if (!parallel && !line_cross(fp[h] + sh[h] * out[h], dir[h], c, dir[i], &c)) return false;
-      if (norm2(c - fp[i]) > p.max_corner_move) return false;
+      if (parallel) {
+        if (std::abs(sh[h] - sh[i]) > 1e-9) {
+          if (!can_turn) return false;
+          c = across;
+        }
+      } else {
+        if (!line_cross(fp[h] + sh[h] * out[h], dir[h], c, dir[i], &c)) return false;
+        if (norm2(c - fp[i]) > p.max_corner_move) {
+          if (!can_turn) return false;
+          c = across;
+        }
+      }
       r[i] = c;
     }
     return ring_area(r) > 0.5 * a0 && ring_is_simple(r);
@@ -99,9 +114,7 @@ Ring2 snap_outline_to_walls(const Ring2& fp, const std::vector<WallSample>& wall
   std::vector<std::size_t> order;
   for (std::size_t i = 0; i < n; ++i)
     if (shift[i] != 0) order.push_back(i);
-  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
-    return norm2(fp[(x + 1) % n] - fp[x]) > norm2(fp[(y + 1) % n] - fp[y]);
-  });
+  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return len[x] > len[y]; });
   Ring2 best = fp, trial;
   int count = 0;
   for (std::size_t i : order) {

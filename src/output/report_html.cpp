@@ -187,7 +187,7 @@ std::string report_html(const json& report, const std::vector<BuildingPictures>&
           << "<td>p90 / hidden</td><td class=\"n\">" << num(field(c, "p90"), "%.3f") << " m / "
           << (field(c, "hidden_share").is_number() ? num(field(c, "hidden_share").get<double>() * 100, "%.0f") + " %" : "–")
           << "</td></tr>";
-      h << "<tr><td>walls moved to the capture</td><td class=\"n\">" << num(field(b, "walls_moved"), "%.0f")
+      h << "<tr><td>walls moved to observed walls</td><td class=\"n\">" << num(field(b, "walls_moved"), "%.0f")
         << "</td><td></td><td></td></tr></table>\n";
       const BuildingPictures* pics = nullptr;
       for (const BuildingPictures& p : pictures)

@@ -1077,3 +1077,47 @@ TEST(Segment, ClutterSceneTreesAndCarAreNotBuildings) {
 }
 
 }  // namespace
+
+// A concrete pit (10 x 10 m, 4 m deep, with a 0.3 m rim) beside a 4 m house, on flat ground, with
+// a bare earth that follows the pit's floor (as an estimate from the surface does): the pit's
+// walls and rim pass the height rule over that bare earth, but its top is not
+// building_min_height over the ground around it, so it is no building; the house is.
+TEST(Segment, APitIsNotABuildingThoughItsWallsAreTall) {
+  const double step = 0.25;
+  const auto height = [](double x, double y, bool earth) {
+    if (x > 5 && x < 15 && y > 5 && y < 15) return earth ? 0.0 : 4.0;  // the house
+    const bool pit = x > 25 && x < 35 && y > 5 && y < 15;
+    if (!pit) return 0.0;
+    if (earth) return -4.0;
+    return x > 26 && x < 34 && y > 6 && y < 14 ? -4.0 : 0.3;  // floor, rim
+  };
+  const auto field = [&](bool earth) {
+    TriangleSoup s;
+    const int nx = 161, ny = 81;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) s.positions.push_back({i * step, j * step, height(i * step, j * step, earth)});
+    for (int j = 0; j + 1 < ny; ++j)
+      for (int i = 0; i + 1 < nx; ++i) {
+        const uint32_t a = uint32_t(j * nx + i), b = a + 1, c = a + uint32_t(nx) + 1, d = a + uint32_t(nx);
+        s.triangles.push_back({a, b, c});
+        s.triangles.push_back({a, c, d});
+      }
+    return s;
+  };
+  const TriangleSoup soup = field(false);
+  const owt::BareEarth be = owt::bare_earth_from_mesh(field(true), 0.5);
+  const owt::Segmentation S = owt::segment_mesh(soup, &be, {});
+  EXPECT_EQ(S.buildings, 1u);
+  EXPECT_GE(S.sunken, 1u);  // the pit passed every other rule
+  std::size_t pit_in_building = 0, house_in_building = 0, house = 0;
+  for (std::size_t f = 0; f < soup.num_faces(); ++f) {
+    const Vec3 c = (soup.corner(f, 0) + soup.corner(f, 1) + soup.corner(f, 2)) / 3.0;
+    if (c.x > 25 && c.x < 35 && c.y > 5 && c.y < 15) pit_in_building += S.building[f] >= 0;
+    if (c.x > 5.5 && c.x < 14.5 && c.y > 5.5 && c.y < 14.5) {
+      ++house;
+      house_in_building += S.building[f] >= 0;
+    }
+  }
+  EXPECT_EQ(pit_in_building, 0u);
+  EXPECT_GT(house_in_building, house / 2);
+}

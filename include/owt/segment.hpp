@@ -178,6 +178,9 @@ struct Segmentation {
   std::size_t clutter_segments = 0;  ///< planar segments dropped as curved clutter
   std::size_t tanks = 0;             ///< instances dropped as storage tanks (SegmentParams::tank_*)
   std::size_t vegetation = 0;        ///< instances dropped as vegetation (SegmentParams::vegetation_max_share)
+  /// instances dropped because their top is not building_min_height over the ground around them
+  /// (basins, pits: the bare earth under a pit is its floor)
+  std::size_t sunken = 0;
   std::size_t split_instances = 0;   ///< instances that are parts of a split group (SegmentParams::split_min_roof_area)
   double maxflow = 0;             ///< value of the ground cut
   bool bare_earth_estimated = false;

@@ -1019,7 +1019,7 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
                        const std::vector<Region>& regions, const std::vector<uint8_t>& at_edge,
                        const std::vector<uint8_t>& nonground, const std::vector<uint8_t>* vegetation,
                        std::vector<int32_t>& seg, std::vector<int32_t>& bld, std::size_t* tanks, std::size_t* green,
-                       std::size_t* split_instances) {
+                       std::size_t* sunken, std::size_t* split_instances) {
   std::vector<int32_t> piece;
   const int32_t np = segmented_pieces(g, seg, piece);
   UnionFind groups(static_cast<std::size_t>(np));
@@ -1072,12 +1072,57 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
       if (tank[r] && tanks) ++*tanks;
     }
   }
+  // Basins and pits: a group whose top is not building_min_height over the ground around it
+  // (the lower quarter of the ground faces in a ring of kRing metres around its box). The bare
+  // earth under a pit is its floor, so the height test above passes them.
+  std::vector<uint8_t> low(static_cast<std::size_t>(np), 0);
+  if (P.building_min_height > 0) {
+    constexpr double kRing = 3.0;
+    std::vector<std::array<double, 5>> box(static_cast<std::size_t>(np), {INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY});
+    for (std::size_t f = 0; f < g.n; ++f) {
+      if (piece[f] < 0) continue;
+      const std::size_t r = std::size_t(groups.find(piece[f]));
+      if (!passes(ev[r]) || tank[r] || plant[r]) continue;
+      auto& b = box[r];
+      b[0] = std::min(b[0], double(g.cen[f].x)); b[1] = std::min(b[1], double(g.cen[f].y));
+      b[2] = std::max(b[2], double(g.cen[f].x)); b[3] = std::max(b[3], double(g.cen[f].y));
+      b[4] = std::max(b[4], double(g.zhi[f]));
+    }
+    constexpr double kCell = 4.0;
+    const auto key = [&](double x, double y) {
+      return (uint64_t(uint32_t(int32_t(std::floor(x / kCell)))) << 32) | uint32_t(int32_t(std::floor(y / kCell)));
+    };
+    std::unordered_map<uint64_t, std::vector<uint32_t>> ground;
+    for (std::size_t f = 0; f < g.n; ++f)
+      if (!nonground[f]) ground[key(g.cen[f].x, g.cen[f].y)].push_back(uint32_t(f));
+    std::vector<double> zs;
+    for (std::size_t r = 0; r < box.size(); ++r) {
+      const auto& b = box[r];
+      if (!(b[2] >= b[0])) continue;
+      zs.clear();
+      for (double x = std::floor((b[0] - kRing) / kCell) * kCell; x <= b[2] + kRing; x += kCell)
+        for (double y = std::floor((b[1] - kRing) / kCell) * kCell; y <= b[3] + kRing; y += kCell) {
+          auto it = ground.find(key(x + 0.5 * kCell, y + 0.5 * kCell));
+          if (it == ground.end()) continue;
+          for (uint32_t f : it->second) {
+            const double cx = g.cen[f].x, cy = g.cen[f].y;
+            const bool in_ring = cx >= b[0] - kRing && cx <= b[2] + kRing && cy >= b[1] - kRing && cy <= b[3] + kRing;
+            const bool inside = cx > b[0] && cx < b[2] && cy > b[1] && cy < b[3];
+            if (in_ring && !inside) zs.push_back(g.cen[f].z);
+          }
+        }
+      if (zs.size() < 10) continue;
+      std::nth_element(zs.begin(), zs.begin() + std::ptrdiff_t(zs.size() / 4), zs.end());
+      low[r] = b[4] < zs[zs.size() / 4] + P.building_min_height;
+      if (low[r] && sunken) ++*sunken;
+    }
+  }
   // Attached buildings: the parts of groups whose roof falls into several roof units.
   std::vector<int32_t> group(g.n, -1);
   for (std::size_t f = 0; f < g.n; ++f) {
     if (piece[f] < 0) continue;
     const std::size_t r = std::size_t(groups.find(piece[f]));
-    if (passes(ev[r]) && !tank[r] && !plant[r]) group[f] = int32_t(r);
+    if (passes(ev[r]) && !tank[r] && !plant[r] && !low[r]) group[f] = int32_t(r);
   }
   const std::vector<int32_t> part = split_attached(g, P, bare_earth, regions, nonground, seg, group);
   // Instance ids in order of each group's (or part's) first face.
@@ -1193,7 +1238,7 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
                                            : std::vector<uint8_t>(n, 0);
   t0 = Clock::now();
   find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld, &S.tanks, &S.vegetation,
-                 nullptr);  // split instances are counted in the final pass below
+                 &S.sunken, nullptr);  // split instances are counted in the final pass below
   rebuild_regions(g, seg, regions);
   S.seconds_instances = since(t0);
 
@@ -1206,7 +1251,7 @@ Segmentation segment_in_arena(const TriangleSoup& soup, const BareEarth* bare_ea
   S.seconds_refine = since(t0);
   t0 = Clock::now();
   S.buildings = std::size_t(find_instances(g, P, S.bare_earth, regions, at_edge, nonground, vegetation, seg, bld,
-                                           &S.tanks, &S.vegetation, &S.split_instances));
+                                           &S.tanks, &S.vegetation, &S.sunken, &S.split_instances));
   rebuild_regions(g, seg, regions);
   S.seconds_instances += since(t0);
 
@@ -1260,6 +1305,7 @@ nlohmann::json segmentation_counts(const Segmentation& s) {
           {"clutter_segments", s.clutter_segments},
           {"tanks", s.tanks},
           {"vegetation", s.vegetation},
+          {"below_surrounding_ground", s.sunken},
           {"split_instances", s.split_instances},
           {"maxflow", s.maxflow},
           {"bare_earth_estimated", s.bare_earth_estimated},

@@ -153,9 +153,6 @@ std::string validate_model(const BuildingModel& model, const LodParams& params =
 std::vector<BuildingModel> build_models(const TriangleSoup& soup, const Segmentation& seg,
                                         const LodParams& params = {});
 
-/// The footprint prism of a set of points: convex hull of their XY (corners closer than
-/// `simplify` metres to the chord of their neighbours dropped) from z0 to z1 (> z0).
-/// Status fallback, method prism; empty polygons when the hull is degenerate.
 /// Which of `points` (samples of model `m`) no camera can see: more than `depth` (m) under
 /// `earth` (when not empty: a wall extruded to the lowest terrain point of a footprint on a
 /// slope) or within `shared` (m) of another model of `models` (other id; a wall shared with a
@@ -164,6 +161,9 @@ std::vector<char> hidden_model_samples(const std::vector<Vec3>& points, const Bu
                                        const std::vector<BuildingModel>& models, const BareEarth& earth,
                                        double depth = 0.3, double shared = 0.1);
 
+/// The footprint prism of a set of points: convex hull of their XY (corners closer than
+/// `simplify` metres to the chord of their neighbours dropped) from z0 to z1 (> z0).
+/// Status fallback, method prism; empty polygons when the hull is degenerate.
 BuildingModel footprint_prism(const std::vector<Vec3>& points, double z0, double z1, double simplify = 0.2);
 
 /// The texture of a model as the run stage writes it: an atlas of the model's own triangles

@@ -940,7 +940,9 @@ class FootprintCache {
     }
   }
   static uint64_t bucket_key(lod_detail::P2 p) {
-    return hash_detail::edge_key(int(std::floor(p.x / kWallCell)), int(std::floor(p.y / kWallCell)));
+    return cell_key(int(std::floor(p.x / kWallCell)), int(std::floor(p.y / kWallCell)));
+  }
+  static uint64_t cell_key(int i, int j) { return hash_detail::pack_pair(uint32_t(i), uint32_t(j));
   }
 
   /// Footprint `fp` of building b with its edges moved to the observed walls (wall_snap.hpp):
@@ -958,7 +960,7 @@ class FootprintCache {
     std::vector<lod_detail::WallSample> near;
     for (int i = int(std::floor((x0 - reach) / kWallCell)); i <= int(std::floor((x1 + reach) / kWallCell)); ++i)
       for (int j = int(std::floor((y0 - reach) / kWallCell)); j <= int(std::floor((y1 + reach) / kWallCell)); ++j) {
-        auto it = wall_bucket_.find(hash_detail::edge_key(i, j));
+        auto it = wall_bucket_.find(cell_key(i, j));
         if (it == wall_bucket_.end()) continue;
         for (uint32_t k : it->second)
           if (wall_building_[k] < 0 || wall_building_[k] == b) near.push_back(walls_[k]);

@@ -250,9 +250,6 @@ std::string roof_supports(const TriangleSoup& soup, const BuildingRaster& R, con
   return {};
 }
 
-/// The partition lines of the footprint (at most max_lines): wall traces, intersections of
-/// roof planes whose supports come near them, and the regularised outlines of the supports;
-/// lines close to an earlier one or to a footprint edge are dropped.
 /// Length of the part of the line through p along unit d that lies inside ring r.
 double chord_length(const Ring2& r, P2 p, P2 d) {
   std::vector<double> ts;
@@ -269,6 +266,9 @@ double chord_length(const Ring2& r, P2 p, P2 d) {
   return len;
 }
 
+/// The partition lines of the footprint (at most max_lines): wall traces, intersections of
+/// roof planes whose supports come near them, and the regularised outlines of the supports;
+/// lines close to an earlier one or to a footprint edge are dropped.
 std::vector<Line2> partition_lines(const TriangleSoup& soup, const std::vector<uint32_t>& faces,
                                    const std::vector<int32_t>& fseg, const std::vector<Plane>& planes,
                                    const std::vector<Candidate>& cand, const Grid& g, const Ring2& footprint,

@@ -2,6 +2,7 @@
 /// deterministic plane region growing, ground min-cut, plane refinement (alpha-expansion or
 /// sequential binary cuts), merging/absorbing segments, curved clutter segments (quadric fit),
 /// building instances, segmented.ply.
+#include "core/hash.hpp"
 #include "core/param_check.hpp"
 #include "segment/circle_fit.hpp"
 #include "segment/segment_internal.hpp"
@@ -1090,7 +1091,7 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
     }
     constexpr double kCell = 4.0;
     const auto key = [&](double x, double y) {
-      return (uint64_t(uint32_t(int32_t(std::floor(x / kCell)))) << 32) | uint32_t(int32_t(std::floor(y / kCell)));
+      return hash_detail::pack_pair(uint32_t(int32_t(std::floor(x / kCell))), uint32_t(int32_t(std::floor(y / kCell))));
     };
     std::unordered_map<uint64_t, std::vector<uint32_t>> ground;
     for (std::size_t f = 0; f < g.n; ++f)

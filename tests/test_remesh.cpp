@@ -1,4 +1,5 @@
 // Tests of the remesh stage on generated scenes with known answers.
+#include <owt/distance.hpp>
 #include <owt/error.hpp>
 #include <owt/mesh.hpp>
 #include <owt/remesh.hpp>
@@ -200,6 +201,39 @@ TEST(Remesh, FlippedTrianglesDoNotMatter) {
     EXPECT_LE(ratio, 1.10) << name;
     EXPECT_LE(sheet_distance(o, 0, 0, L, L).first, 0.5 * p.voxel_size) << name;
   }
+}
+
+// Photogrammetry exports are decimated: facets of half a metre to a metre, meeting at creases of
+// a few degrees. With PlaneFit::nearest_points the remesh follows those facets; the plane
+// through the centroids of the nearest faces cuts across them (millimetres to centimetres off
+// at every crease, with steps where the set of nearest faces changes), so the simplification
+// then finds no planes where the input has them.
+TEST(Remesh, NearestPointPlanesFollowLargeFacets) {
+  auto hills = [](double x, double y) { return 0.6 * std::sin(0.55 * x) + 0.5 * std::cos(0.45 * y); };
+  const double L = 10;
+  TriangleSoup s = height_sheet(0, 0, L, L, 0.8, 0.0, 31, hills);
+  auto distances = [&](owt::PlaneFit fit) {
+    owt::RemeshParams p;
+    p.plane_fit = fit;
+    owt::RemeshResult r = owt::remesh(s, p);
+    expect_clean(r, owt::to_string(fit));
+    TriangleSoup o = owt::soup_from_mesh(r.mesh);
+    std::vector<Vec3> inner;  // output vertices away from the sheet's rim
+    for (const Vec3& v : o.positions)
+      if (v.x > 1 && v.x < L - 1 && v.y > 1 && v.y < L - 1) inner.push_back(v);
+    EXPECT_GT(inner.size(), 10000u);
+    const owt::DistanceStats d = owt::distance_stats(owt::nearest_distances(s, inner));
+    std::printf("facets, %s: %zu vertices, distance to the input median %.5f p90 %.5f max %.5f m\n",
+                owt::to_string(fit), d.samples, d.median, d.p90, d.max);
+    return d;
+  };
+  const double h = owt::RemeshParams{}.voxel_size;
+  const owt::DistanceStats nearest = distances(owt::PlaneFit::nearest_points);
+  EXPECT_LE(nearest.median, 0.01 * h);  // half a millimetre at 5 cm voxels
+  EXPECT_LE(nearest.p90, 0.04 * h);
+  EXPECT_LE(nearest.max, 0.3 * h);
+  const owt::DistanceStats centroids = distances(owt::PlaneFit::centroids);
+  EXPECT_GT(centroids.p90, 3 * nearest.p90);
 }
 
 // Flat ground z=0 over [0,8]^2 with a box building [3,5]x[3,5.5], height 2.5, as photogrammetry

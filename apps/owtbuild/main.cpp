@@ -73,13 +73,16 @@ owt::IngestParams ingest_params(const std::string& aoi, int threads) {
 
 struct RemeshFlags {
   owt::RemeshParams params;
-  std::string sign = "plane_vote", band = "exact";
+  std::string sign = "plane_vote", band = "exact", plane_fit = "centroids";
 };
 
 void add_remesh_flags(CLI::App* cmd, RemeshFlags& f) {
   cmd->add_option("--voxel", f.params.voxel_size, "voxel size in metres (default 0.05)")->check(number_in(1e-4, 1000));
   cmd->add_option("--sign", f.sign, "sign estimator: plane_vote | winding_number")
       ->check(CLI::IsMember({"plane_vote", "winding_number"}));
+  cmd->add_option("--plane-fit", f.plane_fit,
+                  "plane_vote's plane: centroids (default; smooths noise) | nearest_points (follows the input's facets)")
+      ->check(CLI::IsMember({"centroids", "nearest_points"}));
   cmd->add_option("--band", f.band, "unsigned distance band: exact (default) | openvdb (meshToVolume)")
       ->check(CLI::IsMember({"exact", "openvdb"}));
   cmd->add_option("--keep-components-above", f.params.keep_components_above,
@@ -93,6 +96,7 @@ owt::RemeshParams remesh_params(const RemeshFlags& f, const CommonFlags& common)
   p.threads = common.threads;
   p.sign = f.sign == "winding_number" ? owt::SignMethod::winding_number : owt::SignMethod::plane_vote;
   p.band = f.band == "openvdb" ? owt::BandMethod::openvdb : owt::BandMethod::exact;
+  p.plane_fit = f.plane_fit == "nearest_points" ? owt::PlaneFit::nearest_points : owt::PlaneFit::centroids;
   return p;
 }
 
@@ -482,7 +486,8 @@ std::vector<std::string> tile_run_flags(const BatchFlags& f, const owt::RemeshPa
   };
   number("--voxel", remesh.voxel_size);
   number("--texel", texture.texel_size);
-  flags.insert(flags.end(), {"--page-size", std::to_string(texture.page_size), "--sign", f.remesh.sign, "--band", f.remesh.band});
+  flags.insert(flags.end(), {"--page-size", std::to_string(texture.page_size), "--sign", f.remesh.sign, "--band", f.remesh.band,
+                          "--plane-fit", f.remesh.plane_fit});
   if (!common.max_memory.empty()) flags.insert(flags.end(), {"--max-memory", common.max_memory});
   if (remesh.keep_components_above > 0)
     flags.insert(flags.end(), {"--keep-components-above", std::to_string(remesh.keep_components_above)});

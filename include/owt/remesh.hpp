@@ -28,6 +28,18 @@ enum class SignMethod {
   winding_number,
 };
 
+/// Where plane_vote puts the plane of each voxel (docs/remesh.md, "Plane fit").
+enum class PlaneFit {
+  /// Through the area-weighted centroids of the voted faces: averages vertex noise of small
+  /// faces away, but on the large facets of decimated photogrammetry exports it cuts across
+  /// their creases (centimetres off, and it steps where the set of nearest faces changes).
+  centroids,
+  /// Through the points of the voted faces nearest to the voxel, with weights that fall to
+  /// zero at the k-th nearest face (so the fit changes continuously from voxel to voxel): the
+  /// surface follows the input's facets to a millimetre, noise included.
+  nearest_points,
+};
+
 enum class BandMethod {
   /// Own rasterisation: per 8^3 leaf, exact point-triangle distances inside each face's box
   /// grown by the band width, pruned by plane and box lower bounds. Only the voxels the sign
@@ -41,6 +53,7 @@ struct RemeshParams {
   double voxel_size = 0.05;       ///< metres; must be > 0
   int sign_neighbours = 8;        ///< faces per voxel for plane_vote (>= 3)
   SignMethod sign = SignMethod::plane_vote;  ///< see docs/remesh.md for the comparison
+  PlaneFit plane_fit = PlaneFit::centroids;  ///< plane_vote only; see PlaneFit
   BandMethod band = BandMethod::exact;       ///< how the unsigned distance band is computed
   /// Triangles are emitted only where the unsigned distance at every crossing of a cell's
   /// polygon is <= surface_gate * voxel_size (open rims end cleanly, nothing is invented).
@@ -83,6 +96,7 @@ struct RemeshResult {
 /// Names as on the command line and in report.json ("plane_vote", "winding_number"; "exact", "openvdb").
 const char* to_string(SignMethod method);
 const char* to_string(BandMethod method);
+const char* to_string(PlaneFit fit);  ///< "centroids", "nearest_points"
 
 /// Runs the whole stage. Throws UsageError for bad parameters (non-positive voxel, a voxel size
 /// whose memory estimate exceeds the budget — the message names a voxel size that fits — or a

@@ -58,6 +58,7 @@ nlohmann::json run_parameters_json(const RunParams& p) {
           {"remesh",
            {{"voxel", r.voxel_size},
             {"sign", to_string(r.sign)},
+            {"plane_fit", to_string(r.plane_fit)},
             {"band", to_string(r.band)},
             {"sign_neighbours", r.sign_neighbours},
             {"surface_gate", r.surface_gate},

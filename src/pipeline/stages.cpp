@@ -33,6 +33,7 @@ TriangleSoup remesh_stage(const TriangleSoup& soup, const RemeshParams& given, R
   StageReport& s = timer.report();
   s.counts = {{"voxel_size", params.voxel_size},
               {"sign_method", to_string(params.sign)},
+              {"plane_fit", to_string(params.plane_fit)},
               {"band_method", to_string(params.band)},
               {"band_voxels", r.band_voxels},
               {"signed_voxels", r.signed_voxels},

@@ -132,6 +132,7 @@ const char* to_string(SignMethod method) {
 }
 
 const char* to_string(BandMethod method) { return method == BandMethod::openvdb ? "openvdb" : "exact"; }
+const char* to_string(PlaneFit fit) { return fit == PlaneFit::nearest_points ? "nearest_points" : "centroids"; }
 
 RemeshResult remesh(const TriangleSoup& soup, const RemeshParams& params) {
   using namespace remesh_detail;

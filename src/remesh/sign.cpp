@@ -4,9 +4,10 @@
 /// found through a uniform grid of face boxes) vote on the surface normal: the sign-blind
 /// principal axis of their normals, oriented by the area-weighted majority, so a minority of
 /// flipped faces cannot turn it; faces far from that axis (walls next to a roof edge, slivers)
-/// are dropped; a plane is fitted to the remaining centroids; the value is the signed distance
-/// to that plane. Two overlapping noisy sheets give one fitted plane between them, hence ONE
-/// zero crossing.
+/// are dropped; a plane is fitted to the remaining faces (through their centroids, or through
+/// their points nearest to the query with weights tapering to zero at the k-th face: PlaneFit);
+/// the value is the signed distance to that plane. Two overlapping noisy sheets give one fitted
+/// plane between them, hence ONE zero crossing.
 ///
 /// winding_number: every face is first re-oriented to agree with the voted normal at its
 /// centroid; then the generalized winding number w of the open soup is evaluated with a
@@ -41,40 +42,42 @@ inline F3 cross3(const F3& a, const F3& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
 
-/// Squared distance from p to triangle abc (closest-point by Voronoi regions).
-float point_tri_dist2(const F3& p, const F3& a, const F3& b, const F3& c) {
+/// The point of triangle abc closest to p (by Voronoi regions; Ericson, Real-Time Collision
+/// Detection, 5.1.5).
+F3 closest_on_triangle(const F3& p, const F3& a, const F3& b, const F3& c) {
   F3 ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
   float d1 = dot3(ab, ap), d2 = dot3(ac, ap);
-  auto len2 = [](const F3& v) { return dot3(v, v); };
-  if (d1 <= 0 && d2 <= 0) return len2(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
   F3 bp = sub(p, b);
   float d3 = dot3(ab, bp), d4 = dot3(ac, bp);
-  if (d3 >= 0 && d4 <= d3) return len2(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
   float vc = d1 * d4 - d3 * d2;
   if (vc <= 0 && d1 >= 0 && d3 <= 0) {
     float v = d1 / (d1 - d3);
-    F3 q = {a[0] + v * ab[0], a[1] + v * ab[1], a[2] + v * ab[2]};
-    return len2(sub(p, q));
+    return {a[0] + v * ab[0], a[1] + v * ab[1], a[2] + v * ab[2]};
   }
   F3 cp = sub(p, c);
   float d5 = dot3(ab, cp), d6 = dot3(ac, cp);
-  if (d6 >= 0 && d5 <= d6) return len2(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
   float vb = d5 * d2 - d1 * d6;
   if (vb <= 0 && d2 >= 0 && d6 <= 0) {
     float w = d2 / (d2 - d6);
-    F3 q = {a[0] + w * ac[0], a[1] + w * ac[1], a[2] + w * ac[2]};
-    return len2(sub(p, q));
+    return {a[0] + w * ac[0], a[1] + w * ac[1], a[2] + w * ac[2]};
   }
   float va = d3 * d6 - d5 * d4;
   if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
     float w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    F3 q = {b[0] + w * (c[0] - b[0]), b[1] + w * (c[1] - b[1]), b[2] + w * (c[2] - b[2])};
-    return len2(sub(p, q));
+    return {b[0] + w * (c[0] - b[0]), b[1] + w * (c[1] - b[1]), b[2] + w * (c[2] - b[2])};
   }
   float denom = 1.f / (va + vb + vc);
   float v = vb * denom, w = vc * denom;
-  F3 q = {a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w};
-  return len2(sub(p, q));
+  return {a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w};
+}
+
+/// Squared distance from p to triangle abc.
+inline float point_tri_dist2(const F3& p, const F3& a, const F3& b, const F3& c) {
+  const F3 d = sub(p, closest_on_triangle(p, a, b, c));
+  return dot3(d, d);
 }
 
 inline float box_dist2(const F3& p, const F3& lo, const F3& hi) {
@@ -271,15 +274,30 @@ struct Vote {
   bool ok = false;
 };
 
-/// The robust normal vote and plane fit over the selected faces.
+/// The robust normal vote and plane fit over the selected faces (sorted by squared distance).
+/// Without `nearest_to`, the plane goes through the inliers' centroids with area weights
+/// (PlaneFit::centroids); with it, through the inliers' points nearest to that query point, and
+/// every weight (vote, normal fit, centre) also falls as (1 - d²/d_k²)² towards the k-th face,
+/// so that a face entering or leaving the k nearest barely moves the plane
+/// (PlaneFit::nearest_points).
 Vote vote_plane(const std::vector<std::pair<float, uint32_t>>& sel, const std::vector<FaceRec>& F,
-                float cos_out, float area_cap) {
+                float cos_out, float area_cap, const F3* nearest_to = nullptr) {
   Vote v;
   if (sel.empty()) return v;
+  const float dk2 = sel.back().first;
+  const bool tapered = nearest_to && dk2 > 0 && sel.front().first < dk2;
+  auto weight = [&](const std::pair<float, uint32_t>& s) {
+    float w = std::min(F[s.second].area, area_cap);
+    if (tapered) {
+      const float t = std::max(1.f - s.first / dk2, 0.03f);  // never 0: a lone inlier still counts
+      w *= t * t;
+    }
+    return w;
+  };
   Eigen::Matrix3f M = Eigen::Matrix3f::Zero();
   for (auto& s : sel) {
     const FaceRec& f = F[s.second];
-    float w = std::min(f.area, area_cap);
+    float w = weight(s);
     Eigen::Vector3f n(f.n[0], f.n[1], f.n[2]);
     M += w * n * n.transpose();
   }
@@ -290,24 +308,29 @@ Vote vote_plane(const std::vector<std::pair<float, uint32_t>>& sel, const std::v
   for (auto& s : sel) {
     const FaceRec& f = F[s.second];
     float d = f.n[0] * e[0] + f.n[1] * e[1] + f.n[2] * e[2];
-    vote += std::min(f.area, area_cap) * (d >= 0 ? 1.f : -1.f);
+    vote += weight(s) * (d >= 0 ? 1.f : -1.f);
   }
   if (vote < 0) e = -e;
   // Inliers: normal within the outlier cone of +-e.
-  Eigen::Vector3f c = Eigen::Vector3f::Zero();
+  Eigen::Vector3f c = Eigen::Vector3f::Zero(), cq = Eigen::Vector3f::Zero();
   float wsum = 0;
   int nin = 0;
   for (auto& s : sel) {
     const FaceRec& f = F[s.second];
     float d = std::fabs(f.n[0] * e[0] + f.n[1] * e[1] + f.n[2] * e[2]);
     if (d < cos_out) continue;
-    float w = std::min(f.area, area_cap);
+    float w = weight(s);
     c += w * Eigen::Vector3f(f.cen[0], f.cen[1], f.cen[2]);
+    if (nearest_to) {
+      const F3 q = closest_on_triangle(*nearest_to, f.a, f.b, f.c);
+      cq += w * Eigen::Vector3f(q[0], q[1], q[2]);
+    }
     wsum += w;
     ++nin;
   }
   if (nin == 0 || wsum <= 0) return v;
   c /= wsum;
+  cq /= wsum;
   Eigen::Vector3f m = e;
   if (nin >= 4) {
     Eigen::Matrix3f C = Eigen::Matrix3f::Zero();
@@ -316,7 +339,7 @@ Vote vote_plane(const std::vector<std::pair<float, uint32_t>>& sel, const std::v
       float d = std::fabs(f.n[0] * e[0] + f.n[1] * e[1] + f.n[2] * e[2]);
       if (d < cos_out) continue;
       Eigen::Vector3f q = Eigen::Vector3f(f.cen[0], f.cen[1], f.cen[2]) - c;
-      C += std::min(f.area, area_cap) * q * q.transpose();
+      C += weight(s) * q * q.transpose();
     }
     es.computeDirect(C);
     Eigen::Vector3f ev = es.eigenvalues();
@@ -326,6 +349,7 @@ Vote vote_plane(const std::vector<std::pair<float, uint32_t>>& sel, const std::v
       m = fit.dot(e) >= 0 ? fit : Eigen::Vector3f(-fit);
   }
   v.axis = {e[0], e[1], e[2]};
+  if (nearest_to) c = cq;
   v.centre = {c[0], c[1], c[2]};
   v.normal = {m[0], m[1], m[2]};
   v.ok = true;
@@ -648,11 +672,12 @@ void estimate_signs(const CentredSoup& soup, const SignQueries& q, double voxel,
   const float cos_out = float(std::cos(params.outlier_angle_deg * M_PI / 180.0));
   const float area_cap = 4 * h * h;
   const float base_radius = 2 * h;
+  const bool nearest = params.plane_fit == PlaneFit::nearest_points;
 
   if (params.sign == SignMethod::plane_vote) {
     for_each_knn(F, grid, q.points, q.block_begin, &q.udf, base_radius, k,
                  [&](uint32_t i, const std::vector<std::pair<float, uint32_t>>& sel) {
-                   Vote v = vote_plane(sel, F, cos_out, area_cap);
+                   Vote v = vote_plane(sel, F, cos_out, area_cap, nearest ? &q.points[i] : nullptr);
                    if (!v.ok) return;
                    value[i] = dot3(sub(q.points[i], v.centre), v.normal);
                  });

@@ -1,5 +1,6 @@
 // Real data against a hand-made reference (owt/reference.hpp): the matching on footprints with
 // known answers, the reader's refusals, and the Chongqing capture against data/real/chongqing.
+#include <owt/distance.hpp>
 #include <owt/error.hpp>
 #include <owt/io.hpp>
 #include <owt/remesh.hpp>
@@ -208,6 +209,50 @@ TEST(Reference, ChongqingCropAgainstTheHandMadeReference) {
     EXPECT_LE(b["source_to_model"]["rms"].get<double>(), 0.15);
   }
   EXPECT_TRUE(seen_f);
+}
+
+// A 25 × 25 m crop of the Maptaphut 3MX capture (0.5–1 m facets) remeshed at the default voxel:
+// with PlaneFit::nearest_points the dense remesh lies on the capture's facets, with the centroid
+// fit centimetres off them (docs/remesh.md, "Plane fit"), and the simplification keeps that
+// difference as faces.
+TEST(Reference, MaptaphutRemeshFollowsTheCaptureWithNearestPointPlanes) {
+  const RealSample sample = maptaphut();
+  if (!std::filesystem::exists(sample.scene)) GTEST_SKIP() << "shared data not present: " << sample.scene;
+  owt::IngestParams ip;
+  ip.aoi = std::array<double, 4>{-150, 230, -125, 255};
+  ip.check_textures = false;
+  const TriangleSoup capture = owt::read_input(sample.scene, ip).soup;
+  ASSERT_GT(capture.num_faces(), 3000u);
+  struct Result {
+    owt::DistanceStats to_capture;
+    std::size_t simplified_faces = 0;
+  };
+  auto run = [&](owt::PlaneFit fit) {
+    owt::RemeshParams rp;
+    rp.plane_fit = fit;
+    rp.halfedge_mesh = false;
+    rp.threads = 2;
+    const owt::RemeshResult r = owt::remesh(capture, rp);
+    std::vector<Vec3> inner;  // samples away from the crop's edge
+    for (const Vec3& p : owt::sample_surface(r.soup, 40000, 1))
+      if (p.x > -147 && p.x < -128 && p.y > 233 && p.y < 252) inner.push_back(p);
+    EXPECT_GT(inner.size(), 20000u);
+    Result out;
+    out.to_capture = owt::distance_stats(owt::nearest_distances(capture, inner));
+    owt::SimplifyParams sp;
+    sp.threads = 2;
+    out.simplified_faces = owt::simplify(r.soup, sp).faces_after;
+    std::cout << "[reference] Maptaphut crop, " << owt::to_string(fit) << ": " << r.faces << " dense faces, to the capture median "
+              << out.to_capture.median << " p90 " << out.to_capture.p90 << " m; " << out.simplified_faces
+              << " simplified faces\n";
+    return out;
+  };
+  const Result nearest = run(owt::PlaneFit::nearest_points);
+  const Result centroids = run(owt::PlaneFit::centroids);
+  EXPECT_LE(nearest.to_capture.median, 0.001);  // measured 0.1 mm
+  EXPECT_LE(nearest.to_capture.p90, 0.006);     // measured 2.6 mm
+  EXPECT_GT(centroids.to_capture.p90, 3 * nearest.to_capture.p90);
+  EXPECT_LT(double(nearest.simplified_faces), 0.6 * double(centroids.simplified_faces));
 }
 
 // The Maptaphut north-west block through the library run at a 0.1 m voxel, against the

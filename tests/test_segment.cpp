@@ -6,6 +6,7 @@
 #include <owt/io.hpp>
 #include <owt/polygon.hpp>
 #include <owt/remesh.hpp>
+#include <owt/run.hpp>
 #include <owt/segment.hpp>
 
 #include "segment/circle_fit.hpp"
@@ -751,31 +752,20 @@ TEST(Segment, RemeshedInsetCropMeetsTargets) {
   EXPECT_LT(std::sqrt(ss / n), 0.25);
 }
 
-/// Agreement of our labels with the SUM human labels of the Helsinki crop after remeshing:
-/// human labels transferred to each remeshed face from the nearest source face centroid
-/// (1 ground -> 0, 3 building -> 1, 2 vegetation -> 2), area weighted.
-TEST(Segment, HelsinkiAgreementWithHumanLabels) {
-  const std::string path = kShared + "/helsinki-sum-cc/tiny_test_c.ply";
-  if (!fs::exists(path)) GTEST_SKIP() << "no " << path;
-  std::vector<std::string> w;
-  owt::PlyMesh src = owt::read_ply(path, &w);
+/// The Helsinki crop's human label (1 ground -> 0, 3 building -> 1, 2 vegetation -> 2) of each
+/// face of `mesh`: the label of the nearest source face centroid (a 1 m hash grid, searching
+/// rings until a hit, then two more).
+std::vector<int> human_classes(const owt::PlyMesh& src, const TriangleSoup& mesh) {
   const std::vector<int32_t>* human = nullptr;
   for (const auto& [name, v] : src.face_int_properties) if (name == "label") human = &v;
-  ASSERT_NE(human, nullptr);
-  owt::RemeshParams rp;
-  rp.voxel_size = 0.15;
-  TriangleSoup mesh = owt::soup_from_mesh(owt::remesh(src.soup, rp).mesh);
-  ASSERT_GT(mesh.num_faces(), 5000u);
-  owt::Segmentation S = owt::segment_mesh(mesh, nullptr, {});
-  // nearest source centroid through a 1 m hash grid (searching rings until a hit, then one more)
+  if (!human) throw std::runtime_error("the Helsinki crop has no face property 'label'");
   std::map<std::pair<int, int>, std::vector<uint32_t>> grid;
   std::vector<Vec3> sc(src.soup.num_faces());
   for (std::size_t f = 0; f < sc.size(); ++f) {
     sc[f] = (src.soup.corner(f, 0) + src.soup.corner(f, 1) + src.soup.corner(f, 2)) / 3.0;
     grid[{int(std::floor(sc[f].x)), int(std::floor(sc[f].y))}].push_back(uint32_t(f));
   }
-  double agree = 0, total = 0;
-  std::array<std::array<double, 3>, 3> conf{};
+  std::vector<int> out(mesh.num_faces(), -1);
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
     Vec3 c = (mesh.corner(f, 0) + mesh.corner(f, 1) + mesh.corner(f, 2)) / 3.0;
     int gx = int(std::floor(c.x)), gy = int(std::floor(c.y));
@@ -792,9 +782,32 @@ TEST(Segment, HelsinkiAgreementWithHumanLabels) {
             if (d < best) { best = d; bf = int(k); }
           }
         }
-    ASSERT_GE(bf, 0);
-    int h = (*human)[bf];
-    int truth = h == 1 ? 0 : h == 3 ? 1 : 2;
+    if (bf < 0) continue;
+    const int h = (*human)[std::size_t(bf)];
+    out[f] = h == 1 ? 0 : h == 3 ? 1 : 2;
+  }
+  return out;
+}
+
+/// Agreement of our labels with the SUM human labels of the Helsinki crop after remeshing:
+/// human labels transferred to each remeshed face from the nearest source face centroid
+/// (1 ground -> 0, 3 building -> 1, 2 vegetation -> 2), area weighted.
+TEST(Segment, HelsinkiAgreementWithHumanLabels) {
+  const std::string path = kShared + "/helsinki-sum-cc/tiny_test_c.ply";
+  if (!fs::exists(path)) GTEST_SKIP() << "no " << path;
+  std::vector<std::string> w;
+  owt::PlyMesh src = owt::read_ply(path, &w);
+  owt::RemeshParams rp;
+  rp.voxel_size = 0.15;
+  TriangleSoup mesh = owt::soup_from_mesh(owt::remesh(src.soup, rp).mesh);
+  ASSERT_GT(mesh.num_faces(), 5000u);
+  owt::Segmentation S = owt::segment_mesh(mesh, nullptr, {});
+  const std::vector<int> human = human_classes(src, mesh);
+  double agree = 0, total = 0;
+  std::array<std::array<double, 3>, 3> conf{};
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    ASSERT_GE(human[f], 0);
+    const int truth = human[f];
     double a = face_area(mesh, f);
     total += a;
     conf[truth][std::clamp(S.label[f], 0, 2)] += a;
@@ -811,6 +824,39 @@ TEST(Segment, HelsinkiAgreementWithHumanLabels) {
   EXPECT_GE(agree / total, 0.80);
   EXPECT_GE(bld_agree / total, 0.84);
   EXPECT_GE(conf[2][2], 0.8 * (conf[2][0] + conf[2][1] + conf[2][2]));  // vegetation -> other
+}
+
+// The whole run at the defaults on the Helsinki crop: its buildings are corners of larger ones
+// that the crop cuts, so every model is `partial`, and every instance stands mostly on faces the
+// human labels call building (no tree or ground patch becomes a building). Measured
+// (2026-12-22): 2 instances, 97 % and 99 % of their area on human building faces.
+TEST(Segment, HelsinkiRunModelsOnlyCutBuildingsAndAsPartial) {
+  const std::string path = kShared + "/helsinki-sum-cc/tiny_test_c.ply";
+  if (!fs::exists(path)) GTEST_SKIP() << "no " << path;
+  owt_test::TempDir dir;
+  owt::RunParams p;
+  p.input = path;
+  p.output_dir = (dir.path / "out").string();
+  p.threads = 2;
+  const owt::RunOutcome run = owt::run_pipeline(p);
+  EXPECT_GE(run.buildings, 1u);
+  EXPECT_EQ(run.partial, run.buildings);
+  std::vector<std::string> w;
+  const owt::PlyMesh src = owt::read_ply(path, &w);
+  const owt::PlyMesh seg = owt::read_ply(p.output_dir + "/segmented.ply", &w);
+  const std::vector<int32_t>* building = nullptr;
+  for (const auto& [name, v] : seg.face_int_properties) if (name == "building") building = &v;
+  ASSERT_NE(building, nullptr);
+  const std::vector<int> human = human_classes(src, seg.soup);
+  std::map<int, std::array<double, 3>> by_instance;  // instance -> area per human class
+  for (std::size_t f = 0; f < seg.soup.num_faces(); ++f)
+    if ((*building)[f] >= 0 && human[f] >= 0) by_instance[(*building)[f]][std::size_t(human[f])] += face_area(seg.soup, f);
+  EXPECT_EQ(by_instance.size(), run.buildings);
+  for (const auto& [id, a] : by_instance) {
+    const double total = a[0] + a[1] + a[2];
+    std::printf("Helsinki run: instance %d on human ground %.1f, building %.1f, vegetation %.1f m2\n", id, a[0], a[1], a[2]);
+    EXPECT_GE(a[1], 0.5 * total) << "instance " << id;
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

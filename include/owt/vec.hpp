@@ -56,6 +56,11 @@ struct Box3 {
   void extend(const Vec3& p) { min = cwise_min(min, p); max = cwise_max(max, p); }
   bool empty() const { return !(min.x <= max.x && min.y <= max.y && min.z <= max.z); }
   Vec3 extent() const { return max - min; }
+  /// Whether `o` meets this box grown by `margin` on every side (closed boxes).
+  bool overlaps(const Box3& o, double margin = 0) const {
+    return o.min.x <= max.x + margin && o.max.x >= min.x - margin && o.min.y <= max.y + margin &&
+           o.max.y >= min.y - margin && o.min.z <= max.z + margin && o.max.z >= min.z - margin;
+  }
 };
 
 /// Twice the area vector of triangle (a,b,c): its direction is the face normal.

@@ -1201,10 +1201,7 @@ std::vector<char> hidden_model_samples(const std::vector<Vec3>& points, const Bu
   TriangleSoup neighbours;
   for (const BuildingModel& o : models) {
     if (o.id == m.id || o.solid.triangles.empty()) continue;
-    const Box3 ob = o.solid.bbox();
-    if (ob.min.x > box.max.x + shared || ob.max.x < box.min.x - shared || ob.min.y > box.max.y + shared ||
-        ob.max.y < box.min.y - shared || ob.min.z > box.max.z + shared || ob.max.z < box.min.z - shared)
-      continue;
+    if (!box.overlaps(o.solid.bbox(), shared)) continue;
     const uint32_t base = uint32_t(neighbours.positions.size());
     neighbours.positions.insert(neighbours.positions.end(), o.solid.positions.begin(), o.solid.positions.end());
     for (const Tri& t : o.solid.triangles) neighbours.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});

@@ -332,20 +332,11 @@ DistanceStats distance_to_nearby_faces(const std::vector<Vec3>& points, const Tr
   if (!(margin >= 0) || !std::isfinite(margin)) throw UsageError("distance: the margin must be >= 0, got " + std::to_string(margin));
   Box3 box;
   for (const Vec3& p : points) box.extend(p);
-  const Vec3 grow{margin, margin, margin};
-  box.min = box.min - grow;
-  box.max = box.max + grow;
   std::vector<uint32_t> near;
   for (std::size_t f = 0; f < capture.num_faces() && !points.empty(); ++f) {
-    Vec3 lo = capture.corner(f, 0), hi = lo;
-    for (int k = 1; k < 3; ++k) {
-      const Vec3 p = capture.corner(f, k);
-      lo = cwise_min(lo, p);
-      hi = cwise_max(hi, p);
-    }
-    if (hi.x >= box.min.x && lo.x <= box.max.x && hi.y >= box.min.y && lo.y <= box.max.y && hi.z >= box.min.z &&
-        lo.z <= box.max.z)
-      near.push_back(uint32_t(f));
+    Box3 face;
+    for (int k = 0; k < 3; ++k) face.extend(capture.corner(f, k));
+    if (box.overlaps(face, margin)) near.push_back(uint32_t(f));
   }
   return distance_stats(nearest_distances(faces_of(capture, near), points, params.tile_faces, params.threads));
 }

@@ -1079,15 +1079,20 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
   std::vector<uint8_t> low(static_cast<std::size_t>(np), 0);
   if (P.building_min_height > 0) {
     constexpr double kRing = 3.0;
-    std::vector<std::array<double, 5>> box(static_cast<std::size_t>(np), {INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY});
+    struct Extent {  // of a group's face centroids in XY, and its highest face corner
+      double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY, top = -INFINITY;
+    };
+    std::vector<Extent> box(static_cast<std::size_t>(np));
     for (std::size_t f = 0; f < g.n; ++f) {
       if (piece[f] < 0) continue;
       const std::size_t r = std::size_t(groups.find(piece[f]));
       if (!passes(ev[r]) || tank[r] || plant[r]) continue;
-      auto& b = box[r];
-      b[0] = std::min(b[0], double(g.cen[f].x)); b[1] = std::min(b[1], double(g.cen[f].y));
-      b[2] = std::max(b[2], double(g.cen[f].x)); b[3] = std::max(b[3], double(g.cen[f].y));
-      b[4] = std::max(b[4], double(g.zhi[f]));
+      Extent& b = box[r];
+      b.x0 = std::min(b.x0, double(g.cen[f].x));
+      b.y0 = std::min(b.y0, double(g.cen[f].y));
+      b.x1 = std::max(b.x1, double(g.cen[f].x));
+      b.y1 = std::max(b.y1, double(g.cen[f].y));
+      b.top = std::max(b.top, double(g.zhi[f]));
     }
     constexpr double kCell = 4.0;
     const auto key = [&](double x, double y) {
@@ -1098,23 +1103,23 @@ int32_t find_instances(const DualGraph& g, const SegmentParams& P, const BareEar
       if (!nonground[f]) ground[key(g.cen[f].x, g.cen[f].y)].push_back(uint32_t(f));
     std::vector<double> zs;
     for (std::size_t r = 0; r < box.size(); ++r) {
-      const auto& b = box[r];
-      if (!(b[2] >= b[0])) continue;
+      const Extent& b = box[r];
+      if (!(b.x1 >= b.x0)) continue;
       zs.clear();
-      for (double x = std::floor((b[0] - kRing) / kCell) * kCell; x <= b[2] + kRing; x += kCell)
-        for (double y = std::floor((b[1] - kRing) / kCell) * kCell; y <= b[3] + kRing; y += kCell) {
+      for (double x = std::floor((b.x0 - kRing) / kCell) * kCell; x <= b.x1 + kRing; x += kCell)
+        for (double y = std::floor((b.y0 - kRing) / kCell) * kCell; y <= b.y1 + kRing; y += kCell) {
           auto it = ground.find(key(x + 0.5 * kCell, y + 0.5 * kCell));
           if (it == ground.end()) continue;
           for (uint32_t f : it->second) {
             const double cx = g.cen[f].x, cy = g.cen[f].y;
-            const bool in_ring = cx >= b[0] - kRing && cx <= b[2] + kRing && cy >= b[1] - kRing && cy <= b[3] + kRing;
-            const bool inside = cx > b[0] && cx < b[2] && cy > b[1] && cy < b[3];
+            const bool in_ring = cx >= b.x0 - kRing && cx <= b.x1 + kRing && cy >= b.y0 - kRing && cy <= b.y1 + kRing;
+            const bool inside = cx > b.x0 && cx < b.x1 && cy > b.y0 && cy < b.y1;
             if (in_ring && !inside) zs.push_back(g.cen[f].z);
           }
         }
       if (zs.size() < 10) continue;
       std::nth_element(zs.begin(), zs.begin() + std::ptrdiff_t(zs.size() / 4), zs.end());
-      low[r] = b[4] < zs[zs.size() / 4] + P.building_min_height;
+      low[r] = b.top < zs[zs.size() / 4] + P.building_min_height;
       if (low[r] && sunken) ++*sunken;
     }
   }

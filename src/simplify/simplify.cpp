@@ -209,7 +209,7 @@ class LazyDecimater {
       const HH h(int(e.h));
       CollapseInfo ci(m_, h);
       const bool topology_ok = legal(ci);
-      if (!topology_ok) ++refused_by_[0];
+      if (!topology_ok) refuse(kTopology);
       if (topology_ok && bounds_ok(ci)) {
         collapse(ci);
         ++n_col_;
@@ -390,13 +390,13 @@ class LazyDecimater {
       Point n = (new_[i][1] - new_[i][0]) % (new_[i][2] - new_[i][0]);
       const double len = n.norm();
       if (len <= 0) return false;
-      if ((m_.normal(kept_[i]) | n) < cos_normal_ * len) { ++refused_by_[1]; return false; }
+      if ((m_.normal(kept_[i]) | n) < cos_normal_ * len) return refuse(kNormal);
     }
     // triangle quality
     if (cos_angle_ < 1) {
       const double limit = std::max(cos_angle_, old_cos);
       for (const auto& t : new_)
-        if (max_angle_cos(t[0], t[1], t[2]) > limit + 1e-12) { ++refused_by_[2]; return false; }
+        if (max_angle_cos(t[0], t[1], t[2]) > limit + 1e-12) return refuse(kAngle);
     }
     // dense -> simplified: every carried point and p0 within tol of a new face (the point's own
     // face first: it usually still holds it)
@@ -434,20 +434,19 @@ class LazyDecimater {
       ring_sum += m_.property(face_sum2_, f);
     }
     const double budget = block_rms_ ? block_cap_ - (block_sum_ - ring_sum) : rms2_ * double(n_points);
-    if (!near_new(ci.p0, 0)) { ++refused_by_[3]; return false; }
+    if (!near_new(ci.p0, 0)) return refuse(kDistance);
     {
       std::size_t i = 0;
       for (auto f : m_.vf_range(ci.v0)) {
         const std::size_t first = (f == ci.fl || f == ci.fr) ? new_.size() : i;
-        for (const Point& q : m_.property(points_, f))
-          if (!near_new(q, first) || sum2 > budget) {
-            ++refused_by_[sum2 > budget ? 4 : 3];
-            return false;
-          }
+        for (const Point& q : m_.property(points_, f)) {
+          if (!near_new(q, first)) return refuse(kDistance);
+          if (sum2 > budget) return refuse(kRms);
+        }
         if (!(f == ci.fl || f == ci.fr)) ++i;
       }
     }
-    if (!block_rms_ && sum2 > rms2_ * double(count)) { ++refused_by_[4]; return false; }
+    if (!block_rms_ && sum2 > rms2_ * double(count)) return refuse(kRms);
     // simplified -> current surface: the centroid and edge midpoints of every new face within
     // half the bound of the faces they replace (no face spans a gap, a notch or a fold). Half,
     // because the current surface itself is only near the dense one: the steps add up.
@@ -461,14 +460,13 @@ class LazyDecimater {
             ok = true;
             break;
           }
-        if (!ok) { ++refused_by_[5]; return false; }
+        if (!ok) return refuse(kProbes);
       }
     }
     // no new face crosses the rest of the surface (checked last: it is the dearest test)
     if (grid_ && crosses_other_faces(ci)) {
       nonlocal_refusal_ = true;
-      ++refused_by_[6];
-      return false;
+      return refuse(kCrossing);
     }
     return true;
   }
@@ -559,10 +557,14 @@ class LazyDecimater {
   std::size_t next_compact_ = SIZE_MAX;
  public:
   std::size_t n_pop_ = 0, n_cur_ = 0, n_col_ = 0;
-  /// Refused candidates by the test that refused them (OWT_SIMPLIFY_STATS): topology or
-  /// features, normal turn, triangle quality, distance bound, RMS bound, simplified -> current
-  /// probes, crossing another face.
-  std::size_t refused_by_[7] = {0};
+  /// The tests that refuse a candidate, in the order they run (OWT_SIMPLIFY_STATS counts them).
+  enum Test { kTopology, kNormal, kAngle, kDistance, kRms, kProbes, kCrossing, kTests };
+  std::size_t refused_by_[kTests] = {0};
+  /// Counts a refusal by `test`; false, for `return refuse(...)`.
+  bool refuse(Test test) {
+    ++refused_by_[test];
+    return false;
+  }
  private:
   std::vector<std::array<Point, 3>> old_, new_, tri_;
   std::vector<std::array<VH, 3>> new_vh_;
@@ -613,8 +615,9 @@ void decimate(Mesh& m, const SimplifyParams& p, double tol, std::vector<Points>*
       std::fprintf(stderr,
                    "pops %zu current %zu collapses %zu refused: topology %zu normal %zu angle %zu distance %zu "
                    "rms %zu probes %zu crossing %zu\n",
-                   dec.n_pop_, dec.n_cur_, dec.n_col_, dec.refused_by_[0], dec.refused_by_[1], dec.refused_by_[2],
-                   dec.refused_by_[3], dec.refused_by_[4], dec.refused_by_[5], dec.refused_by_[6]);
+                   dec.n_pop_, dec.n_cur_, dec.n_col_, dec.refused_by_[dec.kTopology],
+                   dec.refused_by_[dec.kNormal], dec.refused_by_[dec.kAngle], dec.refused_by_[dec.kDistance],
+                   dec.refused_by_[dec.kRms], dec.refused_by_[dec.kProbes], dec.refused_by_[dec.kCrossing]);
     // Garbage collection renumbers faces: take the carried points out in the new order
     // through a face property that moves with the faces.
     m.add_property(order);
